@@ -1,0 +1,3 @@
+"""mscvp_lit: MSCVP-MVSNet in PyTorch Lightning + Hydra."""
+
+__version__ = "0.1.0"
