@@ -1,0 +1,41 @@
+# mscvp_lit developer commands. `make install` then `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# CPU build by default; GPU users: make install TORCH_SPEC="torch==2.13.0 --index-url https://download.pytorch.org/whl/cu128"
+TORCH_SPEC ?= torch==2.13.0
+BENCH ?=
+export WANDB_MODE ?= offline
+
+.PHONY: install test test-all lint format smoke bench clean
+
+install:
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --upgrade pip
+	$(PY) -m pip install $(TORCH_SPEC)
+	$(PY) -m pip install -e ".[dev]"
+
+test:
+	$(PY) -m pytest -q -m "not slow and not gpu"
+
+test-all:
+	$(PY) -m pytest -q
+
+lint:
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/ruff format --check src tests
+	$(VENV)/bin/mypy
+
+format:
+	$(VENV)/bin/ruff format src tests
+	$(VENV)/bin/ruff check --fix src tests
+
+smoke:
+	$(PY) -m mscvp_lit debug=smoke hydra.run.dir=outputs/smoke
+
+bench:
+	$(PY) -m mscvp_lit.bench --out bench/results.json $(if $(BENCH),--only $(BENCH),)
+
+clean:
+	rm -rf outputs multirun .pytest_cache .ruff_cache .mypy_cache dist build bench/results.json
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

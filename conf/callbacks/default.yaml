@@ -1,0 +1,5 @@
+defaults:
+  - model_checkpoint
+  - progress
+  - test_writer
+  - _self_

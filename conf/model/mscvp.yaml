@@ -1,0 +1,23 @@
+# The LightningModule; the network and the loss are sub-groups (model/net, model/loss).
+# Optimiser defaults: SPEC section 5 (Adam 1e-3, lr x0.5 at epochs 10, 12, 14, 20).
+defaults:
+  - net: mscvp
+  - loss: paper
+  - _self_
+
+_target_: mscvp_lit.models.module.MVSModule
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 1.0e-3
+  betas: [0.9, 0.999]
+  weight_decay: 0.0
+scheduler:
+  _target_: torch.optim.lr_scheduler.MultiStepLR
+  _partial_: true
+  milestones: [10, 12, 14, 20]
+  gamma: 0.5
+# pyramid levels at test time (null: model.net.num_levels); e.g. 6 at 1600x1184
+test_num_levels: null
+thresholds: [2.0, 4.0, 8.0]
+unit: mm

@@ -1,0 +1,94 @@
+"""Locating, validating and instantiating the composed Hydra configuration."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+
+class ConfigError(ValueError):
+    """A composed configuration that cannot run; the message is meant for the user."""
+
+
+def config_dir() -> Path:
+    """The ``conf/`` directory: packaged inside the wheel, or the checkout's top-level one."""
+    packaged = Path(__file__).resolve().parent / "conf"
+    if packaged.is_dir():
+        return packaged
+    checkout = Path(__file__).resolve().parents[2] / "conf"
+    if checkout.is_dir():
+        return checkout
+    raise ConfigError(f"no configuration directory found (looked for {packaged} and {checkout})")
+
+
+def _get(cfg: DictConfig, key: str) -> Any:
+    return OmegaConf.select(cfg, key, default=None, throw_on_missing=False)
+
+
+def validate_config(cfg: DictConfig) -> None:
+    """Check the composed config once at start-up; raise :class:`ConfigError` listing every problem."""
+    problems: list[str] = []
+    for group in ("data", "model", "trainer"):
+        node = _get(cfg, group)
+        if node is None or "_target_" not in node:
+            problems.append(f"config group '{group}' is missing or has no _target_")
+    data = _get(cfg, "data")
+    # built-in synthetic scenes are generated on first use, so their root need not exist yet
+    generated = "synthetic" in str(_get(cfg, "data._target_")).lower()
+    if data is not None and not generated:
+        root = _get(cfg, "data.root")
+        if root is None:
+            problems.append("data.root is not set: point it at the dataset, e.g. data.root=/path/to/dtu")
+        elif not Path(str(root)).expanduser().exists():
+            problems.append(f"data.root={root} does not exist")
+        gt_root = _get(cfg, "data.dtu_gt_root")
+        if gt_root is not None and not Path(str(gt_root)).expanduser().exists():
+            problems.append(f"data.dtu_gt_root={gt_root} does not exist")
+    lr = _get(cfg, "model.optimizer.lr")
+    if lr is not None and not (isinstance(lr, (int, float)) and lr > 0):
+        problems.append(f"model.optimizer.lr={lr} must be a positive number")
+    for key in ("model.net.num_levels", "model.test_num_levels"):
+        value = _get(cfg, key)
+        if value is not None and (not isinstance(value, int) or value < 1):
+            problems.append(f"{key}={value} must be a positive integer")
+    batch_size = _get(cfg, "data.batch_size")
+    if batch_size is not None and (not isinstance(batch_size, int) or batch_size < 1):
+        problems.append(f"data.batch_size={batch_size} must be a positive integer")
+    if not cfg.get("train") and not cfg.get("test"):
+        problems.append("train=false and test=false: nothing to do")
+    ckpt = cfg.get("ckpt_path")
+    if ckpt is not None and not Path(str(ckpt)).expanduser().is_file():
+        problems.append(f"ckpt_path={ckpt} is not a file")
+    if not cfg.get("train") and cfg.get("test") and ckpt is None:
+        problems.append("train=false needs ckpt_path=... (the checkpoint to evaluate)")
+    if problems:
+        raise ConfigError("invalid configuration: " + "; ".join(problems) + ".")
+
+
+def instantiate_node(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
+    """``hydra.utils.instantiate`` of ``cfg.<key>`` with the underlying error as a readable ConfigError."""
+    node = _get(cfg, key)
+    try:
+        return hydra.utils.instantiate(node, **kwargs)
+    except Exception as err:  # instantiate wraps everything; unwrap to the root cause for the message
+        root: BaseException = err
+        while root.__cause__ is not None:
+            root = root.__cause__
+        detail = str(root).strip().splitlines()[0] if str(root).strip() else type(root).__name__
+        target = _get(cfg, f"{key}._target_")
+        raise ConfigError(f"cannot build '{key}' (_target_: {target}): {type(root).__name__}: {detail}") from err
+
+
+def instantiate_collection(cfg: DictConfig, key: str) -> list[Any]:
+    """Instantiate every entry of a dict-of-configs group (callbacks, logger); ``None`` entries are skipped."""
+    node = _get(cfg, key)
+    if not node:
+        return []
+    objects = []
+    for name, sub in node.items():
+        if isinstance(sub, DictConfig) and "_target_" in sub:
+            objects.append(instantiate_node(cfg, f"{key}.{name}"))
+    return objects

@@ -1,0 +1,199 @@
+"""The LightningModule around :class:`~mscvp_lit.models.network.PyramidMVSNet`.
+
+It owns no network logic: the network, the loss, the optimiser and the scheduler are injected
+(Hydra ``_target_`` / ``_partial_``). It logs every loss term, depth metrics per split and level,
+guards against non-finite losses, and returns per-view depth and confidence from ``test_step`` for the
+test-time callback.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import lightning as L
+import torch
+from torch import Tensor, nn
+
+from mscvp_lit.metrics import PyramidDepthMetrics
+from mscvp_lit.types import MVSBatch, NetworkOutput
+
+
+class NonFiniteLossError(RuntimeError):
+    """Raised when a training loss or gradient is NaN or infinite."""
+
+
+def describe_batch(batch: MVSBatch) -> str:
+    """``scan24/view3, scan24/view7`` for error messages."""
+    view_ids = batch["view_ids"][:, 0].tolist()
+    return ", ".join(f"{scan}/view{int(v)}" for scan, v in zip(batch["scan"], view_ids))
+
+
+class MVSModule(L.LightningModule):
+    """Training, validation and test loops for a multi-view stereo network.
+
+    Args:
+        net: network with the ``PyramidMVSNet`` call contract (see ``mscvp_lit.types.NetworkOutput``).
+        loss: module ``(output, depth_gt, mask) -> {"total": ..., <term>: ...}``.
+        optimizer: partial optimiser factory taking ``params``.
+        scheduler: partial LR-scheduler factory taking ``optimizer`` (or None).
+        test_num_levels: pyramid levels used by ``test_step`` (None: the network's training value).
+        stop_on_nonfinite: raise on a non-finite loss or gradient; otherwise skip the batch with a warning.
+        thresholds: error thresholds of the ``thres<t><unit>`` metrics.
+        unit: unit suffix of those metric names ("mm" on DTU).
+    """
+
+    def __init__(
+        self,
+        net: nn.Module,
+        loss: nn.Module,
+        optimizer: Callable[..., torch.optim.Optimizer],
+        scheduler: Callable[..., Any] | None = None,
+        test_num_levels: int | None = None,
+        stop_on_nonfinite: bool = True,
+        thresholds: tuple[float, ...] = (2.0, 4.0, 8.0),
+        unit: str = "mm",
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(ignore=["net", "loss"], logger=False)
+        self.net = net
+        self.loss_fn = loss
+        self.optimizer_factory = optimizer
+        self.scheduler_factory = scheduler
+        self.test_num_levels = test_num_levels
+        self.stop_on_nonfinite = stop_on_nonfinite
+        self.val_metrics = PyramidDepthMetrics("val", thresholds, unit)
+        self.test_metrics = PyramidDepthMetrics("test", thresholds, unit)
+        self.test_seconds = 0.0
+        self.test_views = 0
+        self.skipped_batches = 0
+
+    # ------------------------------------------------------------------ forward
+    def forward(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
+        return self.net(
+            batch["images"],
+            batch["intrinsics"],
+            batch["extrinsics"],
+            batch["depth_min"],
+            batch["depth_max"],
+            num_levels=num_levels,
+        )
+
+    # ------------------------------------------------------------------ training
+    def training_step(self, batch: MVSBatch, batch_idx: int) -> Tensor | None:
+        output = self(batch)
+        terms = self.loss_fn(output, batch["depth"], batch["mask"])
+        total = terms["total"]
+        if not torch.isfinite(total):
+            return self._non_finite("loss", batch, terms)
+        batch_size = batch["images"].shape[0]
+        for name, value in terms.items():
+            key = "train/loss" if name == "total" else f"train/loss_{name}"
+            self.log(key, value.detach(), prog_bar=name == "total", batch_size=batch_size)
+        return total
+
+    def on_train_epoch_start(self) -> None:
+        optimizer = self.optimizers(use_pl_optimizer=False)
+        if isinstance(optimizer, torch.optim.Optimizer):
+            self.log("train/lr", float(optimizer.param_groups[0]["lr"]), on_step=False, on_epoch=True)
+
+    def on_before_optimizer_step(self, optimizer: torch.optim.Optimizer) -> None:
+        bad = [n for n, p in self.named_parameters() if p.grad is not None and not torch.isfinite(p.grad).all()]
+        if not bad:
+            return
+        message = (
+            f"non-finite gradient at step {self.global_step} in {len(bad)} parameter(s), first: {bad[0]}"
+        )
+        if self.stop_on_nonfinite:
+            raise NonFiniteLossError(message + "; stopping so that no checkpoint gets NaN weights.")
+        warnings.warn(message + "; the step is skipped.", stacklevel=1)
+        self.skipped_batches += 1
+        for p in self.parameters():
+            p.grad = None
+
+    def _non_finite(self, what: str, batch: MVSBatch, terms: dict[str, Tensor]) -> None:
+        bad_terms = [k for k, v in terms.items() if not torch.isfinite(v).all()]
+        message = (
+            f"non-finite {what} at step {self.global_step} (batch: {describe_batch(batch)}; "
+            f"non-finite terms: {', '.join(bad_terms)}; loss recipe: {type(self.loss_fn).__name__})"
+        )
+        if type(self.loss_fn).__name__ == "CodeLoss":
+            message += (
+                ". The released-code recipe's (1 - p)^-50 focal weight overflows from a random start "
+                "(the released training resumed from a checkpoint); train with model/loss=paper or start "
+                "from a pretrained checkpoint"
+            )
+        if self.stop_on_nonfinite:
+            raise NonFiniteLossError(message + ". Stopping; set stop_on_nonfinite_loss=false to skip such batches.")
+        warnings.warn(message + "; the batch is skipped.", stacklevel=1)
+        self.skipped_batches += 1
+        return None
+
+    # ------------------------------------------------------------------ validation
+    def validation_step(self, batch: MVSBatch, batch_idx: int) -> None:
+        output = self(batch)
+        batch_size = batch["images"].shape[0]
+        if "depth" not in batch:
+            return
+        terms = self.loss_fn(output, batch["depth"], batch["mask"])
+        self.log("val/loss", terms["total"].detach(), batch_size=batch_size, sync_dist=True)
+        self.val_metrics.update(output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"])
+
+    def on_validation_epoch_end(self) -> None:
+        self._log_metrics(self.val_metrics)
+
+    # ------------------------------------------------------------------ test
+    def on_test_epoch_start(self) -> None:
+        self.test_seconds = 0.0
+        self.test_views = 0
+
+    def test_step(self, batch: MVSBatch, batch_idx: int) -> dict[str, Any]:
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        start = time.perf_counter()
+        output = self(batch, num_levels=self.test_num_levels)
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        self.test_seconds += time.perf_counter() - start
+        self.test_views += batch["images"].shape[0]
+        if "depth" in batch:
+            self.test_metrics.update(
+                output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"]
+            )
+        return {
+            "depth": output["depth"].detach(),
+            "confidence": output["confidence"].detach(),
+            "levels": [
+                {
+                    "depth": lv["depth"].detach(),
+                    "hyp_min": lv["hypotheses"].detach().amin(1),
+                    "hyp_max": lv["hypotheses"].detach().amax(1),
+                }
+                for lv in output["levels"]
+            ],
+        }
+
+    def on_test_epoch_end(self) -> None:
+        self._log_metrics(self.test_metrics)
+
+    @property
+    def test_seconds_per_view(self) -> float | None:
+        return self.test_seconds / self.test_views if self.test_views else None
+
+    def _log_metrics(self, metrics: PyramidDepthMetrics) -> None:
+        if metrics.final.update_count == 0:
+            return
+        values = metrics.compute()
+        for key, value in values.items():
+            self.log(key, value, sync_dist=False)
+        metrics.reset()
+
+    # ------------------------------------------------------------------ optimisation
+    def configure_optimizers(self) -> Any:
+        optimizer = self.optimizer_factory(params=self.parameters())
+        if self.scheduler_factory is None:
+            return optimizer
+        scheduler = self.scheduler_factory(optimizer=optimizer)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"}}
