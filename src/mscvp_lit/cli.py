@@ -21,7 +21,13 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from mscvp_lit.config import ConfigError, config_dir, instantiate_collection, instantiate_node, validate_config
+from mscvp_lit.config import (
+    ConfigError,
+    config_dir,
+    instantiate_collection,
+    instantiate_node,
+    validate_config,
+)
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -99,6 +105,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if hasattr(logger, "log_hyperparams"):
             logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
 
+    if not cfg.get("train") and cfg.get("ckpt_path") is None:
+        log.warning(
+            "train=false without ckpt_path: testing the freshly initialised network (seed %s)", cfg.seed
+        )
     metrics: dict[str, Any] = {}
     if cfg.get("train"):
         trainer.fit(model=model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
@@ -149,7 +159,9 @@ def _print_summary(payload: dict[str, Any], output_dir: Path) -> None:
             continue
         table.add_row(key, "n/a" if value is None else f"{value:.4f}")
     table.add_row("wall time (s)", f"{payload['wall_time_s']:.1f}")
-    table.add_row(f"peak memory ({payload['peak_memory_kind']}, MB)", f"{payload['peak_memory_bytes'] / 2**20:.0f}")
+    table.add_row(
+        f"peak memory ({payload['peak_memory_kind']}, MB)", f"{payload['peak_memory_bytes'] / 2**20:.0f}"
+    )
     if payload["test_seconds_per_view"] is not None:
         table.add_row("test seconds per view", f"{payload['test_seconds_per_view']:.3f}")
     Console(stderr=False).print(table)

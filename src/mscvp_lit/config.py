@@ -62,8 +62,6 @@ def validate_config(cfg: DictConfig) -> None:
     ckpt = cfg.get("ckpt_path")
     if ckpt is not None and not Path(str(ckpt)).expanduser().is_file():
         problems.append(f"ckpt_path={ckpt} is not a file")
-    if not cfg.get("train") and cfg.get("test") and ckpt is None:
-        problems.append("train=false needs ckpt_path=... (the checkpoint to evaluate)")
     if problems:
         raise ConfigError("invalid configuration: " + "; ".join(problems) + ".")
 
@@ -79,7 +77,9 @@ def instantiate_node(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
             root = root.__cause__
         detail = str(root).strip().splitlines()[0] if str(root).strip() else type(root).__name__
         target = _get(cfg, f"{key}._target_")
-        raise ConfigError(f"cannot build '{key}' (_target_: {target}): {type(root).__name__}: {detail}") from err
+        raise ConfigError(
+            f"cannot build '{key}' (_target_: {target}): {type(root).__name__}: {detail}"
+        ) from err
 
 
 def instantiate_collection(cfg: DictConfig, key: str) -> list[Any]:

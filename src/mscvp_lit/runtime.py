@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import resource
 from pathlib import Path
 
@@ -12,11 +13,9 @@ def reset_peak_memory() -> None:
     """Restart the peak-memory counters (CUDA allocator; Linux VmHWM where the kernel allows it)."""
     if torch.cuda.is_available():
         torch.cuda.reset_peak_memory_stats()
-    clear_refs = Path("/proc/self/clear_refs")
-    try:
-        clear_refs.write_text("5")
-    except OSError:
-        pass  # not Linux or not permitted: the peak then covers the whole process lifetime
+    # "5" resets VmHWM on Linux; elsewhere (or not permitted) the peak covers the process lifetime
+    with contextlib.suppress(OSError):
+        Path("/proc/self/clear_refs").write_text("5")
 
 
 def peak_memory() -> tuple[int, str]:

@@ -1,0 +1,42 @@
+"""Test helpers: repository paths, CLI runs in a subprocess, reading metrics.json."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+
+
+def cli_env(tmp_cache: Path | None = None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["WANDB_MODE"] = "offline"
+    env.setdefault("MSCVP_CACHE", str(REPO / ".cache" / "mscvp_lit"))
+    env["PYTHONWARNINGS"] = "ignore"
+    if tmp_cache is not None:
+        env["MSCVP_CACHE"] = str(tmp_cache)
+    return env
+
+
+def run_cli(
+    *overrides: str, timeout: float = 600, module: str = "mscvp_lit"
+) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m mscvp_lit <overrides>`` and capture its output."""
+    return subprocess.run(
+        [sys.executable, "-m", module, *overrides],
+        cwd=REPO,
+        env=cli_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def read_metrics(run_dir: Path) -> dict[str, Any]:
+    return json.loads((run_dir / "metrics.json").read_text())
