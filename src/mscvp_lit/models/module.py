@@ -100,7 +100,9 @@ class MVSModule(L.LightningModule):
             self.log("train/lr", float(optimizer.param_groups[0]["lr"]), on_step=False, on_epoch=True)
 
     def on_before_optimizer_step(self, optimizer: torch.optim.Optimizer) -> None:
-        bad = [n for n, p in self.named_parameters() if p.grad is not None and not torch.isfinite(p.grad).all()]
+        bad = [
+            n for n, p in self.named_parameters() if p.grad is not None and not torch.isfinite(p.grad).all()
+        ]
         if not bad:
             return
         message = (
@@ -126,7 +128,9 @@ class MVSModule(L.LightningModule):
                 "from a pretrained checkpoint"
             )
         if self.stop_on_nonfinite:
-            raise NonFiniteLossError(message + ". Stopping; set stop_on_nonfinite_loss=false to skip such batches.")
+            raise NonFiniteLossError(
+                message + ". Stopping; set stop_on_nonfinite_loss=false to skip such batches."
+            )
         warnings.warn(message + "; the batch is skipped.", stacklevel=1)
         self.skipped_batches += 1
         return None
@@ -139,7 +143,9 @@ class MVSModule(L.LightningModule):
             return
         terms = self.loss_fn(output, batch["depth"], batch["mask"])
         self.log("val/loss", terms["total"].detach(), batch_size=batch_size, sync_dist=True)
-        self.val_metrics.update(output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"])
+        self.val_metrics.update(
+            output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"]
+        )
 
     def on_validation_epoch_end(self) -> None:
         self._log_metrics(self.val_metrics)
