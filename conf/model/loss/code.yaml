@@ -1,0 +1,14 @@
+# The released MSCVP-MVSNet training loss (train_final.py), its numerics included: double softmax in the
+# focal loss, (1 - p)^-50 focal weight (overflows to inf from a random start), double sigmoid in the
+# confidence loss, focal mean over all pixels. Meant for fine-tuning from a pretrained checkpoint and for
+# reproducing the official numbers; use model/loss=paper to train from scratch.
+_target_: mscvp_lit.losses.CodeLoss
+# finest level first
+level_weights: [2.0, 1.0, 0.5]
+focal_gamma: 50.0
+# AUF level: focal * lambda_focal + smooth_l1 * lambda_regression_auf + confidence * lambda_confidence
+lambda_focal: 1.0
+lambda_regression_auf: 1.0
+lambda_confidence: 80.0
+# valid ground truth: mask & depth > 0
+min_depth: 0.0

@@ -1,0 +1,99 @@
+"""Per-level bookkeeping shared by the loss recipes: ground truth at each level's size, level weights,
+and which levels carry adaptive-unimodal-filtering (AUF) outputs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+from mscvp_lit.types import LevelOutput
+
+
+def nearest_indices(source_size: int, target_size: int, device: torch.device) -> Tensor:
+    """Source index of every target index for nearest resampling: ``floor(i * source / target)``.
+
+    Integer arithmetic, so an exact halving picks every second element starting at 0.
+    """
+    if source_size <= 0 or target_size <= 0:
+        raise ValueError(f"sizes must be positive, got source {source_size} and target {target_size}")
+    return torch.arange(target_size, device=device) * source_size // target_size
+
+
+def downsample_gt(depth_gt: Tensor, mask: Tensor, size: tuple[int, int]) -> tuple[Tensor, Tensor]:
+    """Nearest resampling of the ground truth to one level's exact size.
+
+    Args:
+        depth_gt: [B,H,W] depth (0 or anything where invalid).
+        mask:     [B,H,W] bool validity.
+        size:     (h, w) of the level.
+
+    Returns:
+        depth [B,h,w] and mask [B,h,w]; pixel (y, x) is taken from (floor(y H / h), floor(x W / w)),
+        the ``F.interpolate(mode="nearest")`` convention. For H = h * 2**i, W = w * 2**i this is
+        ``depth_gt[:, ::2**i, ::2**i]``. No interpolation, so depths are never mixed across edges.
+    """
+    if depth_gt.dim() != 3:
+        raise ValueError(f"depth_gt must be [B,H,W], got shape {tuple(depth_gt.shape)}")
+    if mask.shape != depth_gt.shape:
+        raise ValueError(f"mask {tuple(mask.shape)} and depth_gt {tuple(depth_gt.shape)} differ in shape")
+    height, width = int(size[0]), int(size[1])
+    if (height, width) == tuple(depth_gt.shape[-2:]):
+        return depth_gt, mask
+    rows = nearest_indices(depth_gt.shape[1], height, depth_gt.device)
+    cols = nearest_indices(depth_gt.shape[2], width, depth_gt.device)
+    depth = depth_gt.index_select(1, rows).index_select(2, cols)
+    valid = mask.index_select(1, rows).index_select(2, cols)
+    return depth, valid
+
+
+def resolve_level_weights(weights: Sequence[float] | None, num_levels: int) -> list[float]:
+    """Per-level weights, finest level first, for an output with ``num_levels`` levels.
+
+    ``None`` gives 1.0 for every level. A list shorter than the number of levels is extended by
+    repeating its LAST (coarsest) entry for the extra coarser levels; a longer list is cut to its
+    first (finest) ``num_levels`` entries. Training uses exactly as many levels as weights (3).
+    """
+    if num_levels < 1:
+        raise ValueError(f"the network output has no levels (num_levels = {num_levels})")
+    if weights is None:
+        return [1.0] * num_levels
+    resolved = [float(w) for w in weights]
+    if not resolved:
+        raise ValueError("level_weights is empty; give one weight per level, finest first, or null")
+    if len(resolved) < num_levels:
+        resolved += [resolved[-1]] * (num_levels - len(resolved))
+    return resolved[:num_levels]
+
+
+def has_auf(level: LevelOutput, index: int) -> bool:
+    """True when ``level`` carries both AUF outputs; a level with only one of them is an error."""
+    present = ("auf_confidence" in level, "auf_sigma" in level)
+    if present[0] != present[1]:
+        raise ValueError(
+            f"level {index} has {'auf_confidence' if present[0] else 'auf_sigma'} but not "
+            f"{'auf_sigma' if present[0] else 'auf_confidence'}: an AUF level needs both"
+        )
+    return present[0]
+
+
+def check_level(level: LevelOutput, index: int) -> None:
+    """Validate the shapes of one level's outputs (depth [B,h,w]; hypotheses/prob/logits [B,D,h,w];
+    AUF maps [B,h,w])."""
+    depth = level["depth"]
+    if depth.dim() != 3:
+        raise ValueError(f"level {index}: depth must be [B,h,w], got shape {tuple(depth.shape)}")
+    for key in ("hypotheses", "prob", "logits"):
+        tensor = level.get(key)
+        if tensor is not None and (tensor.dim() != 4 or tensor.shape[:1] + tensor.shape[2:] != depth.shape):
+            raise ValueError(
+                f"level {index}: {key} must be [B,D,h,w] with [B,h,w] = {tuple(depth.shape)}, "
+                f"got shape {tuple(tensor.shape)}"
+            )
+    for key in ("auf_confidence", "auf_sigma"):
+        tensor = level.get(key)
+        if tensor is not None and tensor.shape != depth.shape:
+            raise ValueError(
+                f"level {index}: {key} must be [B,h,w] = {tuple(depth.shape)}, got shape {tuple(tensor.shape)}"
+            )

@@ -1,0 +1,316 @@
+"""Loss recipes: ``loss_fn(output, depth_gt, mask) -> {"total": ..., "<term>": ...}``.
+
+- ``CVPLoss``:   CVP-MVSNet, smooth L1 at every level, equal weights, valid = gt > 425.
+- ``CodeLoss``:  the released MSCVP-MVSNet training recipe (``train_final.py``), numerics included.
+- ``PaperLoss``: the MSCVP-MVSNet paper's loss (eq. 6) in a numerically stable form; the default.
+
+Term names: ``level{i}_sl1`` at every level, ``level{i}_focal`` and ``level{i}_confidence`` at every
+level that carries AUF outputs (``auf_confidence`` and ``auf_sigma``); ``i`` counts from the finest
+level (0), as in ``NetworkOutput["levels"]``. The terms are unweighted; ``total`` combines them.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from mscvp_lit.losses.levels import check_level, downsample_gt, has_auf, resolve_level_weights
+from mscvp_lit.losses.terms import (
+    DEFAULT_MAX_FOCAL_WEIGHT,
+    confidence_loss,
+    confidence_loss_code,
+    smooth_l1_masked,
+    stereo_focal_loss,
+    stereo_focal_loss_code,
+    unimodal_target,
+)
+from mscvp_lit.types import LevelOutput, NetworkOutput
+
+
+class NonFiniteLossWarning(RuntimeWarning):
+    """A loss term became NaN or infinite."""
+
+
+def _require(level: LevelOutput, index: int, key: str, recipe: str) -> Tensor:
+    if key not in level:
+        raise KeyError(
+            f"{recipe} needs '{key}' at level {index} (an AUF level), but the network output lacks it"
+        )
+    return level[key]  # type: ignore[literal-required]
+
+
+class MVSLoss(nn.Module):
+    """Shared machinery: per-level ground truth, level weights and a one-time non-finite warning.
+
+    Args:
+        level_weights: one weight per level, FINEST FIRST; None = 1.0 each. With more levels than
+            weights the extra coarser levels get the last weight; with fewer, the first (finest)
+            weights are used (see ``resolve_level_weights``).
+        min_depth: a ground-truth pixel is valid where ``mask`` is True and ``depth > min_depth``.
+    """
+
+    non_finite_hint = ""
+
+    def __init__(self, level_weights: Sequence[float] | None, min_depth: float) -> None:
+        super().__init__()
+        self.level_weights = None if level_weights is None else [float(w) for w in level_weights]
+        if self.level_weights is not None and not self.level_weights:
+            raise ValueError("level_weights is empty; give one weight per level, finest first, or null")
+        self.min_depth = float(min_depth)
+        self._warned_non_finite = False
+
+    def forward(self, output: NetworkOutput, depth_gt: Tensor, mask: Tensor) -> dict[str, Tensor]:
+        """Loss terms for one batch.
+
+        Args:
+            output:   the network output (levels finest first).
+            depth_gt: [B,H,W] ground-truth depth at the input resolution.
+            mask:     [B,H,W] bool, valid ground truth.
+
+        Returns:
+            ``{"total": 0-d tensor, "<term>": 0-d tensor, ...}``.
+        """
+        levels = output["levels"]
+        ground_truth = self.level_ground_truth(levels, depth_gt, mask)
+        terms = self.compute(levels, ground_truth)
+        self.warn_if_non_finite(terms)
+        return terms
+
+    def compute(
+        self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
+    ) -> dict[str, Tensor]:
+        raise NotImplementedError
+
+    def extra_repr(self) -> str:
+        return ", ".join(
+            f"{k}={v}" for k, v in vars(self).items() if not k.startswith("_") and k != "training"
+        )
+
+    def weights_for(self, num_levels: int) -> list[float]:
+        return resolve_level_weights(self.level_weights, num_levels)
+
+    def level_ground_truth(
+        self, levels: list[LevelOutput], depth_gt: Tensor, mask: Tensor
+    ) -> list[tuple[Tensor, Tensor]]:
+        """(depth [B,h,w] in the level's dtype, valid [B,h,w] bool) for every level, finest first."""
+        if not levels:
+            raise ValueError("the network output has no levels")
+        if depth_gt.dim() != 3:
+            raise ValueError(f"depth_gt must be [B,H,W], got shape {tuple(depth_gt.shape)}")
+        if mask.shape != depth_gt.shape or mask.dtype != torch.bool:
+            raise ValueError(
+                f"mask must be a bool tensor shaped like depth_gt {tuple(depth_gt.shape)}, "
+                f"got {mask.dtype} {tuple(mask.shape)}"
+            )
+        result = []
+        for index, level in enumerate(levels):
+            check_level(level, index)
+            estimate = level["depth"]
+            if estimate.shape[0] != depth_gt.shape[0]:
+                raise ValueError(
+                    f"level {index} has batch size {estimate.shape[0]}, the ground truth {depth_gt.shape[0]}"
+                )
+            gt, valid = downsample_gt(depth_gt, mask, (estimate.shape[-2], estimate.shape[-1]))
+            # validity is decided in the ground truth's own dtype, then the depth follows the estimate
+            valid = valid & (gt > self.min_depth)
+            result.append((gt.to(estimate.dtype), valid))
+        return result
+
+    def warn_if_non_finite(self, terms: dict[str, Tensor]) -> None:
+        """Warn once per loss instance, naming the terms, when any term is NaN or infinite."""
+        if self._warned_non_finite:
+            return
+        names = list(terms)
+        finite = torch.isfinite(torch.stack([terms[n].detach().float().reshape(()) for n in names]))
+        if bool(finite.all()):
+            return
+        self._warned_non_finite = True
+        bad = ", ".join(f"{n}={terms[n].item()}" for n, ok in zip(names, finite.tolist()) if not ok)
+        warnings.warn(
+            f"{type(self).__name__}: non-finite loss term(s): {bad}.{self.non_finite_hint} "
+            "(reported once per loss instance)",
+            NonFiniteLossWarning,
+            stacklevel=3,
+        )
+
+
+class CVPLoss(MVSLoss):
+    """CVP-MVSNet training loss: ``sum_i w_i * SL1_i`` with smooth L1 (beta 1) averaged over the valid
+    pixels of each level.
+
+    Args:
+        level_weights: finest first; None (the CVP recipe) = 1.0 at every level.
+        min_depth: valid = mask & (gt > min_depth); 425 as in CVP-MVSNet's DTU training.
+    """
+
+    def __init__(self, level_weights: Sequence[float] | None = None, min_depth: float = 425.0) -> None:
+        super().__init__(level_weights, min_depth)
+
+    def compute(
+        self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
+    ) -> dict[str, Tensor]:
+        weights = self.weights_for(len(levels))
+        terms: dict[str, Tensor] = {}
+        weighted = []
+        for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
+            sl1 = smooth_l1_masked(level["depth"], gt, valid)
+            terms[f"level{index}_sl1"] = sl1
+            weighted.append(sl1 * weights[index])
+        return {"total": sum(weighted), **terms}  # type: ignore[dict-item]
+
+
+class CodeLoss(MVSLoss):
+    """The released MSCVP-MVSNet training loss (``train_final.py``), numerics included.
+
+    ``total = sum_i w_i * L_i`` with ``L_i = SL1_i`` at ordinary levels and, at an AUF level,
+    ``L_i = lambda_focal * focal_i + lambda_regression_auf * SL1_i + lambda_confidence * conf_i``:
+
+    - focal: ``stereo_focal_loss_code`` on the level's softmax PROBABILITIES (log_softmax applied
+      again, a double softmax), target ``unimodal_target(hypotheses, gt * valid, auf_sigma)``,
+      weight ``(1 - p)^-gamma``, mean over ALL pixels with invalid ones zeroed;
+    - conf: ``confidence_loss_code``, ``mean(-logsigmoid(f))`` over all pixels (a double sigmoid);
+    - SL1: smooth L1 (beta 1) over valid pixels, valid = mask & (gt > min_depth).
+
+    Gradients flow through the hypotheses, the target spread and the probabilities, as in the code.
+    The focal weight overflows float32 (the loss becomes inf) whenever a target probability exceeds
+    0.83 at gamma 50, which is the normal state of a randomly initialised network (the released
+    recipe starts from a pretrained checkpoint); the first non-finite term raises a
+    ``NonFiniteLossWarning``. Use ``PaperLoss`` to train from scratch.
+
+    Args:
+        level_weights: finest first, [2.0, 1.0, 0.5] in the released script.
+        focal_gamma: focal exponent (50).
+        lambda_focal, lambda_regression_auf, lambda_confidence: the AUF level's weights (1, 1, 80).
+        min_depth: 0 (valid = gt > 0).
+    """
+
+    non_finite_hint = (
+        " The released focal weight (1 - p_gt)^-gamma overflows float32 once p_gt > 1 - 3.4e38^(-1/gamma)"
+        " (0.83 at gamma 50), typically from a random start; the released recipe trains from a"
+        " pretrained checkpoint. Use model/loss=paper for a stable loss."
+    )
+
+    def __init__(
+        self,
+        level_weights: Sequence[float] | None = (2.0, 1.0, 0.5),
+        focal_gamma: float = 50.0,
+        lambda_focal: float = 1.0,
+        lambda_regression_auf: float = 1.0,
+        lambda_confidence: float = 80.0,
+        min_depth: float = 0.0,
+    ) -> None:
+        super().__init__(level_weights, min_depth)
+        self.focal_gamma = float(focal_gamma)
+        self.lambda_focal = float(lambda_focal)
+        self.lambda_regression_auf = float(lambda_regression_auf)
+        self.lambda_confidence = float(lambda_confidence)
+
+    def compute(
+        self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
+    ) -> dict[str, Tensor]:
+        weights = self.weights_for(len(levels))
+        terms: dict[str, Tensor] = {}
+        weighted = []
+        for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
+            sl1 = smooth_l1_masked(level["depth"], gt, valid)
+            terms[f"level{index}_sl1"] = sl1
+            if not has_auf(level, index):
+                weighted.append(sl1 * weights[index])
+                continue
+            hypotheses = _require(level, index, "hypotheses", "CodeLoss")
+            prob = _require(level, index, "prob", "CodeLoss")
+            target = unimodal_target(hypotheses, torch.where(valid, gt, 0.0), level["auf_sigma"])  # type: ignore[typeddict-item]
+            focal = stereo_focal_loss_code(prob, target, valid, self.focal_gamma)
+            conf = confidence_loss_code(level["auf_confidence"])  # type: ignore[typeddict-item]
+            terms[f"level{index}_focal"] = focal
+            terms[f"level{index}_confidence"] = conf
+            # the released operation order: focal + sl1 * lambda_reg + conf * lambda_conf, then * w_i
+            level_loss = (
+                focal * self.lambda_focal + sl1 * self.lambda_regression_auf + conf * self.lambda_confidence
+            )
+            weighted.append(level_loss * weights[index])
+        return {"total": sum(weighted), **terms}  # type: ignore[dict-item]
+
+
+class PaperLoss(MVSLoss):
+    """The MSCVP-MVSNet paper's loss (eq. 6), numerically stable; the default training loss.
+
+    ``total = lambda_sf * sum_a L_SF^a + lambda_c * sum_a L_C^a + sum_i w_i * SL1_i`` where ``a`` runs
+    over the AUF levels (level L-2 in the final model) and ``i`` over all levels:
+
+    - SL1: smooth L1 (beta 1) over valid pixels (the paper writes L1; the code uses smooth L1).
+    - L_SF: stereo focal loss on ``log_softmax`` of the LOGITS (a single softmax), target
+      ``unimodal_target(hypotheses, gt, max(auf_sigma, min_sigma))``, mean over valid pixels.
+      Focal weight: ``(1 - P_gt)^-gamma`` computed in log space (``-gamma * log1p(-P_gt)``, P_gt
+      clamped below 1 - eps) and clamped at ``max_focal_weight``. Choice: a clamp rather than a
+      per-pixel normalisation, so the weight is the paper's exactly wherever it is <= the cap (all
+      pixels of a trained network with a wide target) and pixels keep their relative emphasis; where a
+      very sharp target would push it above the cap (e.g. P_gt > 0.168 at gamma 50 with the default
+      1e4) it saturates, so a random start gives a large but finite loss for any gamma.
+    - L_C: ``mean(-log f)`` over valid pixels (``f`` clamped at the smallest normal float).
+
+    Args:
+        level_weights: finest first. The paper's omega = (0.5, 1, 2) coarse to fine is [2.0, 1.0, 0.5].
+        lambda_sf: weight of the stereo focal loss (paper: 10).
+        lambda_c: weight of the confidence loss (paper: 80).
+        focal_gamma: focal exponent; the paper gives none, the released code uses 50.
+        max_focal_weight: cap of the focal weight (>= 1).
+        min_sigma: lower bound of the target spread (depth units), keeps the target defined.
+        min_depth: valid = mask & (gt > min_depth).
+    """
+
+    def __init__(
+        self,
+        level_weights: Sequence[float] | None = (2.0, 1.0, 0.5),
+        lambda_sf: float = 10.0,
+        lambda_c: float = 80.0,
+        focal_gamma: float = 50.0,
+        max_focal_weight: float = DEFAULT_MAX_FOCAL_WEIGHT,
+        min_sigma: float = 1.0e-3,
+        min_depth: float = 0.0,
+    ) -> None:
+        super().__init__(level_weights, min_depth)
+        if not max_focal_weight >= 1.0:
+            raise ValueError(f"max_focal_weight must be >= 1, got {max_focal_weight}")
+        if not min_sigma > 0.0:
+            raise ValueError(f"min_sigma must be > 0, got {min_sigma}")
+        if not math.isfinite(focal_gamma):
+            raise ValueError(f"focal_gamma must be finite, got {focal_gamma}")
+        self.lambda_sf = float(lambda_sf)
+        self.lambda_c = float(lambda_c)
+        self.focal_gamma = float(focal_gamma)
+        self.max_focal_weight = float(max_focal_weight)
+        self.min_sigma = float(min_sigma)
+
+    def compute(
+        self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
+    ) -> dict[str, Tensor]:
+        weights = self.weights_for(len(levels))
+        terms: dict[str, Tensor] = {}
+        regression, focal_sum, conf_sum = [], [], []
+        for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
+            sl1 = smooth_l1_masked(level["depth"], gt, valid)
+            terms[f"level{index}_sl1"] = sl1
+            regression.append(sl1 * weights[index])
+            if not has_auf(level, index):
+                continue
+            hypotheses = _require(level, index, "hypotheses", "PaperLoss")
+            logits = _require(level, index, "logits", "PaperLoss")
+            sigma = level["auf_sigma"].clamp_min(self.min_sigma)  # type: ignore[typeddict-item]
+            # invalid pixels get a dummy depth so that their (masked-out) target stays finite
+            target = unimodal_target(hypotheses, torch.where(valid, gt, 0.0), sigma)
+            focal = stereo_focal_loss(
+                F.log_softmax(logits, dim=1), target, valid, self.focal_gamma, self.max_focal_weight
+            )
+            conf = confidence_loss(level["auf_confidence"], valid)  # type: ignore[typeddict-item]
+            terms[f"level{index}_focal"] = focal
+            terms[f"level{index}_confidence"] = conf
+            focal_sum.append(focal)
+            conf_sum.append(conf)
+        total = sum(regression) + self.lambda_sf * sum(focal_sum) + self.lambda_c * sum(conf_sum)
+        return {"total": total, **terms}  # type: ignore[dict-item]
