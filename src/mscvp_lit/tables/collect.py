@@ -115,6 +115,8 @@ def _published_text(value: float | None, digits: int) -> str:
 def _runs_text(row: TableRow) -> str:
     if row.paper.experiment is None:
         return ""
+    if not row.jobs:
+        return "no job"
     counts = {s: sum(job.status == s for job in row.jobs) for s in ("ok", "failed", "missing")}
     parts = [f"{counts['ok']} ok"]
     parts += [f"{counts[s]} {s}" for s in ("failed", "missing") if counts[s]]
