@@ -1,0 +1,1 @@
+# no AUF head (an empty node: PyramidMVSNet treats it as None)

@@ -1,0 +1,15 @@
+# CVP-MVSNet exactly as the released code computes it (for converted official checkpoints):
+# in-place variance quirk, official grid normalisation, fixed 6.8085 mm DHS3 interval while training.
+defaults:
+  - feature: cvp
+  - cost_volume: variance_official
+  - unet: shared
+  - plan: cvp_official
+  - auf: none
+  - warping: official
+  - _self_
+
+_target_: mscvp_lit.models.network.PyramidMVSNet
+num_levels: 3
+auf_stage: 1
+max_warp_elements: 67108864

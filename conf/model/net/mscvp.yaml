@@ -1,0 +1,18 @@
+# The paper's final model, MSCVP-MVSNet ("Ours"): GWC cost volume, U^2Net (long_range + refine UNets),
+# DHS1(48) -> DHS2(32) at level L-2 -> DHS3(8), AUF head at level L-2. Consistent conventions.
+defaults:
+  - feature: cvp
+  - cost_volume: gwc
+  - unet: u2net
+  - plan: mscvp
+  - auf: auf
+  - warping: consistent
+  - _self_
+
+_target_: mscvp_lit.models.network.PyramidMVSNet
+# pyramid levels including the input, during training (test: model.test_num_levels, 3..7)
+num_levels: 3
+# plan stage with the AUF head (0 = coarsest; 1 = level L-2)
+auf_stage: 1
+# without gradients, warp in row chunks of at most this many elements (null: never chunk)
+max_warp_elements: 67108864

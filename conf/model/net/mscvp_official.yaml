@@ -1,0 +1,15 @@
+# MSCVP-MVSNet exactly as the released code computes it (for converted official checkpoints):
+# official grid normalisation, unclamped DHS2 band, fixed 6.8085 mm DHS3 interval while training.
+defaults:
+  - feature: cvp
+  - cost_volume: gwc
+  - unet: u2net
+  - plan: mscvp_official
+  - auf: auf
+  - warping: official
+  - _self_
+
+_target_: mscvp_lit.models.network.PyramidMVSNet
+num_levels: 3
+auf_stage: 1
+max_warp_elements: 67108864

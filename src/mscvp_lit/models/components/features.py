@@ -1,0 +1,53 @@
+"""Image pyramid and the shared per-level feature extractor."""
+
+from __future__ import annotations
+
+import itertools
+
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+
+def image_pyramid(images: Tensor, num_levels: int) -> list[Tensor]:
+    """Bilinear x0.5 pyramid (align_corners False, no antialias), finest (the input) first.
+
+    Args:
+        images: [N, 3, H, W].
+    Returns:
+        num_levels tensors [N, 3, H_l, W_l], H_l = floor(H_{l-1} / 2); coarser levels are detached.
+    """
+    levels = [images]
+    for _ in range(num_levels - 1):
+        levels.append(
+            F.interpolate(levels[-1], scale_factor=0.5, mode="bilinear", align_corners=False).detach()
+        )
+    return levels
+
+
+class FeatureExtractor(nn.Module):
+    """Nine 3x3 convolutions (stride 1, padding 1, bias), each followed by LeakyReLU(0.1).
+
+    Channels 3-64-64-64-32-32-32-16-16-16, no normalisation. Applied to every pyramid level.
+    """
+
+    def __init__(
+        self,
+        channels: tuple[int, ...] | list[int] = (3, 64, 64, 64, 32, 32, 32, 16, 16, 16),
+        negative_slope: float = 0.1,
+    ) -> None:
+        super().__init__()
+        channels = list(channels)
+        if len(channels) < 2:
+            raise ValueError(f"FeatureExtractor needs at least two channel counts, got {channels}")
+        layers: list[nn.Module] = []
+        for c_in, c_out in itertools.pairwise(channels):
+            layers += [
+                nn.Conv2d(c_in, c_out, 3, stride=1, padding=1, bias=True),
+                nn.LeakyReLU(negative_slope),
+            ]
+        self.layers = nn.Sequential(*layers)
+        self.out_channels = channels[-1]
+
+    def forward(self, images: Tensor) -> Tensor:
+        """[N, 3, h, w] -> [N, C, h, w]."""
+        return self.layers(images)

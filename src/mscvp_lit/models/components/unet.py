@@ -1,0 +1,107 @@
+"""3D UNet cost regularisation and the policies that share it between pyramid levels."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+UNET_ROLES = ("long_range", "refine")
+
+
+class ConvBnReLU3d(nn.Module):
+    """Conv3d 3x3x3 (no bias) + BatchNorm3d + ReLU."""
+
+    def __init__(self, c_in: int, c_out: int, stride: int = 1) -> None:
+        super().__init__()
+        self.conv = nn.Conv3d(c_in, c_out, 3, stride=stride, padding=1, bias=False)
+        self.bn = nn.BatchNorm3d(c_out)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return F.relu(self.bn(self.conv(x)), inplace=True)
+
+
+class DeconvBnReLU3d(nn.Module):
+    """ConvTranspose3d 3x3x3 (no bias, padding 1) + BatchNorm3d + ReLU."""
+
+    def __init__(self, c_in: int, c_out: int, stride: int) -> None:
+        super().__init__()
+        self.conv = nn.ConvTranspose3d(
+            c_in, c_out, 3, stride=stride, padding=1, output_padding=stride - 1, bias=False
+        )
+        self.bn = nn.BatchNorm3d(c_out)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return F.relu(self.bn(self.conv(x)), inplace=True)
+
+
+class CostRegularizationUNet(nn.Module):
+    """The CVP-MVSNet 3D UNet: cost volume [B, C, D, h, w] -> logits [B, D, h, w].
+
+    in->16, 16->16 | 16->32 (stride 2), 32->32, 32->32 | 32->64, 64->64, 64->64 |
+    deconv 64->32 + skip | deconv 32->16 (stride 2) + skip | Conv3d 16->1 (bias).
+    Odd D, h or w are zero-padded at the end to even size inside and cropped back.
+    """
+
+    def __init__(self, in_channels: int) -> None:
+        super().__init__()
+        self.enc0 = nn.Sequential(ConvBnReLU3d(in_channels, 16), ConvBnReLU3d(16, 16))
+        self.enc1 = nn.Sequential(ConvBnReLU3d(16, 32, stride=2), ConvBnReLU3d(32, 32), ConvBnReLU3d(32, 32))
+        self.enc2 = nn.Sequential(ConvBnReLU3d(32, 64), ConvBnReLU3d(64, 64), ConvBnReLU3d(64, 64))
+        self.dec1 = DeconvBnReLU3d(64, 32, stride=1)
+        self.dec0 = DeconvBnReLU3d(32, 16, stride=2)
+        self.head = nn.Conv3d(16, 1, 3, stride=1, padding=1, bias=True)
+
+    def forward(self, volume: Tensor) -> Tensor:
+        depth, height, width = volume.shape[-3:]
+        pad = (0, width % 2, 0, height % 2, 0, depth % 2)
+        if any(pad):
+            volume = F.pad(volume, pad)
+        skip0 = self.enc0(volume)
+        del volume
+        skip1 = self.enc1(skip0)
+        x = self.enc2(skip1)
+        x = skip1 + self.dec1(x)
+        del skip1
+        x = skip0 + self.dec0(x)
+        del skip0
+        logits = self.head(x).squeeze(1)
+        return logits[:, :depth, :height, :width]
+
+
+UNetFactory = Callable[[int], nn.Module]
+
+
+def _default_factory(in_channels: int) -> nn.Module:
+    return CostRegularizationUNet(in_channels)
+
+
+class SharedRegularizer(nn.Module):
+    """One UNet for every pyramid level (CVP-MVSNet)."""
+
+    def __init__(self, in_channels: int, unet: UNetFactory | None = None) -> None:
+        super().__init__()
+        self.shared = (unet or _default_factory)(in_channels)
+
+    def select(self, role: str) -> nn.Module:
+        """The UNet for a plan entry's role (always the shared one)."""
+        if role not in UNET_ROLES:
+            raise ValueError(f"unknown UNet role {role!r}; expected one of {UNET_ROLES}")
+        return self.shared
+
+
+class LongRangeRefineRegularizers(nn.Module):
+    """MSCVP's "U^2Net": one UNet for the long-range levels, a second one for the refine levels."""
+
+    def __init__(self, in_channels: int, unet: UNetFactory | None = None) -> None:
+        super().__init__()
+        factory = unet or _default_factory
+        self.long_range = factory(in_channels)
+        self.refine = factory(in_channels)
+
+    def select(self, role: str) -> nn.Module:
+        """The UNet for a plan entry's role ("long_range" or "refine")."""
+        if role not in UNET_ROLES:
+            raise ValueError(f"unknown UNet role {role!r}; expected one of {UNET_ROLES}")
+        return self.long_range if role == "long_range" else self.refine

@@ -1,0 +1,197 @@
+"""``PyramidMVSNet``: a coarse-to-fine cost-volume pyramid built from injected components."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import Tensor, nn
+
+from mscvp_lit.geometry.cameras import level_intrinsics, pyramid_sizes
+from mscvp_lit.models.components.auf import AUFHead
+from mscvp_lit.models.components.confidence import photometric_confidence
+from mscvp_lit.models.components.features import FeatureExtractor, image_pyramid
+from mscvp_lit.models.components.hypotheses import LevelContext
+from mscvp_lit.models.components.warping import HomographyWarper
+from mscvp_lit.models.plan import HypothesisPlan
+from mscvp_lit.types import LevelOutput, NetworkOutput
+
+
+class PyramidMVSNet(nn.Module):
+    """Multi-view stereo on an image pyramid (CVP-MVSNet / MSCVP-MVSNet family).
+
+    Args:
+        feature: per-level feature extractor (shared by all views and levels).
+        cost_volume: module ``(ref [B,C,r,w], warped [B,S,C,D,r,w]) -> [B,C',D,r,w]`` with
+            ``output_channels(C)``.
+        unet: callable ``in_channels -> regulariser policy`` whose ``select(role)`` returns the UNet for a
+            plan entry (e.g. a ``functools.partial`` of ``SharedRegularizer``).
+        plan: the per-level hypothesis plan (coarsest first).
+        auf: callable ``in_channels -> AUFHead`` (or None) for the level ``auf_stage`` (1 = level L-2).
+        warping: source-feature warper (default: consistent grid convention).
+        num_levels: pyramid levels during training (``forward(num_levels=...)`` may change it).
+        auf_stage: plan stage with the AUF head (0 = coarsest).
+        max_warp_elements: without gradients, warp the cost volume in row chunks so that one warped
+            chunk holds at most this many elements (None: never chunk).
+    """
+
+    def __init__(
+        self,
+        feature: FeatureExtractor,
+        cost_volume: nn.Module,
+        unet: Callable[[int], nn.Module],
+        plan: HypothesisPlan,
+        auf: Callable[[int], AUFHead] | None = None,
+        warping: HomographyWarper | None = None,
+        num_levels: int = 3,
+        auf_stage: int = 1,
+        max_warp_elements: int | None = 2**26,
+    ) -> None:
+        super().__init__()
+        if not isinstance(plan, HypothesisPlan):
+            plan = HypothesisPlan(plan)  # type: ignore[arg-type]
+        if num_levels < 1:
+            raise ValueError(f"num_levels must be >= 1, got {num_levels}")
+        if len(plan) > num_levels:
+            raise ValueError(f"the plan has {len(plan)} levels but num_levels is {num_levels}")
+        self.feature = feature
+        self.cost_volume = cost_volume
+        self.regularizers = unet(cost_volume.output_channels(feature.out_channels))
+        self.plan = plan
+        for stage, entry in enumerate(plan.levels):
+            try:
+                self.regularizers.select(entry.unet_role)
+            except ValueError as err:
+                raise ValueError(f"plan entry {stage}: {err}") from err
+        self.auf_stage = auf_stage
+        self.auf: AUFHead | None = None
+        if auf:  # None or an empty config node (auf=none) mean no AUF head
+            if auf_stage >= num_levels:
+                raise ValueError(f"auf_stage {auf_stage} does not exist with num_levels={num_levels}")
+            self.auf = auf(plan.entry(auf_stage).num_hypotheses)
+        self.warping = warping if warping is not None else HomographyWarper()
+        self.num_levels = num_levels
+        self.max_warp_elements = max_warp_elements
+
+    def _check_inputs(
+        self, images: Tensor, intrinsics: Tensor, extrinsics: Tensor, depth_min: Tensor
+    ) -> None:
+        if images.dim() != 5 or images.shape[2] != 3:
+            raise ValueError(f"images must be [B, V, 3, H, W], got {tuple(images.shape)}")
+        batch, views = images.shape[:2]
+        if views < 2:
+            raise ValueError(f"need a reference and at least one source view, got V={views}")
+        if intrinsics.shape != (batch, views, 3, 3):
+            raise ValueError(
+                f"intrinsics must be [B, V, 3, 3] = {(batch, views, 3, 3)}, got {tuple(intrinsics.shape)}"
+            )
+        if extrinsics.shape != (batch, views, 4, 4):
+            raise ValueError(
+                f"extrinsics must be [B, V, 4, 4] = {(batch, views, 4, 4)}, got {tuple(extrinsics.shape)}"
+            )
+        if depth_min.shape != (batch,):
+            raise ValueError(f"depth_min/depth_max must be [B] = ({batch},), got {tuple(depth_min.shape)}")
+
+    def _cost(
+        self, ref_feature: Tensor, src_features: Tensor, hypotheses: Tensor, rot: Tensor, trans: Tensor
+    ) -> Tensor:
+        """Cost volume [B, C', D, h, w]; warped in row chunks when no gradient is needed and it is large."""
+        batch, views, channels, height, width = src_features.shape
+        per_row = batch * views * channels * hypotheses.shape[1] * width
+        limit = self.max_warp_elements
+        if torch.is_grad_enabled() or limit is None or per_row * height <= limit:
+            warped = self.warping(src_features, rot, trans, hypotheses)
+            return self.cost_volume(ref_feature, warped)
+        rows = max(1, limit // per_row)
+        cost: Tensor | None = None
+        for start in range(0, height, rows):
+            stop = min(start + rows, height)
+            warped = self.warping(src_features, rot, trans, hypotheses, rows=(start, stop))
+            chunk = self.cost_volume(ref_feature[:, :, start:stop], warped)
+            del warped
+            if cost is None:
+                cost = chunk.new_empty(*chunk.shape[:3], height, width)
+            cost[..., start:stop, :] = chunk
+        assert cost is not None
+        return cost
+
+    def forward(
+        self,
+        images: Tensor,
+        intrinsics: Tensor,
+        extrinsics: Tensor,
+        depth_min: Tensor,
+        depth_max: Tensor,
+        num_levels: int | None = None,
+    ) -> NetworkOutput:
+        """Estimate the reference view's depth.
+
+        Args:
+            images: [B, V, 3, H, W] reference first; intrinsics [B, V, 3, 3] at H x W;
+            extrinsics: [B, V, 4, 4] world-to-camera; depth_min, depth_max: [B] (float64).
+            num_levels: pyramid levels (None: the training value).
+        Returns:
+            NetworkOutput with levels finest first.
+        """
+        self._check_inputs(images, intrinsics, extrinsics, depth_min)
+        num_levels = self.num_levels if num_levels is None else int(num_levels)
+        if num_levels < len(self.plan):
+            raise ValueError(f"num_levels={num_levels} is smaller than the plan's {len(self.plan)} levels")
+        if self.auf is not None and self.auf_stage >= num_levels:
+            raise ValueError(
+                f"num_levels={num_levels} has no level for the AUF head (stage {self.auf_stage})"
+            )
+        batch, views, _, height, width = images.shape
+        sizes = pyramid_sizes(height, width, num_levels)
+        pyramid = image_pyramid(images.flatten(0, 1), num_levels)
+        features: list[Tensor | None] = []
+        for level_images in pyramid:
+            feat = self.feature(level_images)
+            features.append(feat.view(batch, views, *feat.shape[1:]))
+        del pyramid
+
+        levels: list[LevelOutput] = []
+        previous: LevelOutput | None = None
+        for stage in range(num_levels):
+            level = num_levels - 1 - stage
+            size = sizes[level]
+            k_level = level_intrinsics(intrinsics, height, size[0])
+            ctx = LevelContext(
+                stage=stage,
+                size=size,
+                depth_min=depth_min,
+                depth_max=depth_max,
+                previous=previous,
+                ref_intrinsics=k_level[:, 0],
+                ref_extrinsics=extrinsics[:, 0],
+                src_intrinsics=k_level[:, 1:],
+                src_extrinsics=extrinsics[:, 1:],
+            )
+            entry = self.plan.entry(stage)
+            hypotheses = entry.strategy(ctx)
+            rot, trans = self.warping.projection(
+                k_level[:, 0], extrinsics[:, 0], k_level[:, 1:], extrinsics[:, 1:]
+            )
+            feat = features[level]
+            assert feat is not None
+            cost = self._cost(feat[:, 0], feat[:, 1:], hypotheses, rot, trans)
+            features[level] = None
+            del feat
+            logits = self.regularizers.select(entry.unet_role)(cost)
+            del cost
+            prob = torch.softmax(logits, dim=1)
+            depth = torch.sum(prob * hypotheses, dim=1)
+            output = LevelOutput(
+                depth=depth,
+                hypotheses=hypotheses.expand(-1, -1, *size),
+                prob=prob,
+                logits=logits,
+                strategy=entry.strategy.name,
+            )
+            if self.auf is not None and stage == self.auf_stage:
+                output["auf_confidence"], output["auf_sigma"] = self.auf(logits)
+            levels.append(output)
+            previous = output
+        confidence = photometric_confidence(levels[-1]["prob"])
+        levels.reverse()
+        return NetworkOutput(depth=levels[0]["depth"], confidence=confidence, levels=levels)
