@@ -1,0 +1,211 @@
+"""Inference benchmarks: one reference view through the network, timed, FLOP-counted, per stage."""
+
+from __future__ import annotations
+
+import copy
+import statistics
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import Tensor, nn
+
+from mscvp_lit.bench.inputs import dtu_like_batch
+from mscvp_lit.bench.measure import (
+    autocast_context,
+    flops_per_second,
+    measure_runs,
+    memory_window_peak,
+    start_memory_window,
+)
+from mscvp_lit.bench.targets import ForwardTarget, build_target
+from mscvp_lit.models.components.features import image_pyramid
+from mscvp_lit.types import MVSBatch
+
+DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
+
+
+@dataclass(frozen=True)
+class ForwardSpec:
+    """One inference workload: input size, views (reference included), pyramid levels, mode, dtype."""
+
+    height: int
+    width: int
+    views: int
+    levels: int
+    mode: str = "default"
+    dtype: str = "float32"
+    warmup: bool = True
+    compare_to_float32: bool = False
+    channels_last: bool = False
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Command-line options every record receives."""
+
+    device: str = "cpu"
+    repeat: int = 1
+    seed: int = 0
+
+
+def _median(values: list[float]) -> float:
+    return float(statistics.median(values))
+
+
+def feature_stage(
+    feature: nn.Module,
+    batch: MVSBatch,
+    levels: int,
+    device: torch.device,
+    dtype: torch.dtype,
+    repeat: int,
+    warmup: bool,
+    channels_last: bool = False,
+) -> dict[str, Any]:
+    """Time and count the feature extractor alone on the network's inputs: every view, every pyramid level.
+
+    Views are processed one at a time (the stage's memory stays that of one view). With
+    ``channels_last`` the images are NHWC in memory (pair it with an NHWC copy of ``feature``).
+    """
+    images = batch["images"].flatten(0, 1)  # [B*V, 3, H, W]
+    pyramid = image_pyramid(images, levels)
+    if channels_last:
+        pyramid = [level.contiguous(memory_format=torch.channels_last) for level in pyramid]
+
+    def run() -> None:
+        with torch.no_grad(), autocast_context(device, dtype):
+            for level in pyramid:
+                for view in range(level.shape[0]):
+                    feature(level[view : view + 1])
+
+    seconds, flops, _ = measure_runs(run, device, repeat, warmup)
+    return {
+        "seconds": _median(seconds),
+        "flops": flops,
+        "flops_per_s": flops_per_second(flops, _median(seconds)),
+    }
+
+
+FEATURE_VARIANTS = {
+    "fp32_nchw": (torch.float32, False),
+    "fp32_channels_last": (torch.float32, True),
+    "bf16_autocast_nchw": (torch.bfloat16, False),
+    "bf16_autocast_channels_last": (torch.bfloat16, True),
+}
+
+
+def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
+    """The default network's feature extractor alone on ``spec``'s inputs, in fp32 / bf16, NCHW / NHWC.
+
+    ``seconds``, ``flops`` and ``flops_per_s`` are those of fp32 NCHW; ``variants`` holds all four.
+    """
+    device = torch.device(options.device)
+    torch.manual_seed(options.seed)
+    target = build_target(spec.mode, spec.views, spec.levels)
+    if target.feature is None:
+        raise RuntimeError(f"{target.description} has no submodule recognisable as the feature extractor")
+    batch = dtu_like_batch(
+        spec.height, spec.width, spec.views, batch_size=1, seed=options.seed, device=device
+    )
+    nchw = target.feature.to(device).eval()
+    nhwc = copy.deepcopy(nchw).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+    baseline = start_memory_window(device)
+    variants = {}
+    for name, (dtype, channels_last) in FEATURE_VARIANTS.items():
+        module = nhwc if channels_last else nchw
+        variants[name] = feature_stage(
+            module, batch, spec.levels, device, dtype, options.repeat, spec.warmup, channels_last
+        )
+    peak, peak_kind = memory_window_peak(device)
+    fp32 = variants["fp32_nchw"]
+    return {
+        "seconds": fp32["seconds"],
+        "peak_mem_bytes": peak,
+        "peak_mem_kind": peak_kind,
+        "baseline_mem_bytes": baseline,
+        "flops": fp32["flops"],
+        "flops_per_s": fp32["flops_per_s"],
+        "dtype": "float32",
+        "height": spec.height,
+        "width": spec.width,
+        "views": spec.views,
+        "levels": spec.levels,
+        "network": target.description,
+        "variants": variants,
+        "unit": "seconds of the feature extractor per reference view (all views, all levels)",
+    }
+
+
+def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
+    """Measure ``spec`` and return the record fields (without the name)."""
+    device = torch.device(options.device)
+    dtype = DTYPES[spec.dtype]
+    torch.manual_seed(options.seed)
+    target: ForwardTarget = build_target(spec.mode, spec.views, spec.levels)
+    net = target.module.to(device).eval()
+    if spec.channels_last:
+        net = net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+    batch = dtu_like_batch(
+        spec.height, spec.width, spec.views, batch_size=1, seed=options.seed, device=device
+    )
+
+    def forward() -> Tensor:
+        with torch.no_grad(), autocast_context(device, dtype):
+            return target.depth(batch, spec.levels)
+
+    baseline = start_memory_window(device)
+    seconds, flops, depth = measure_runs(forward, device, options.repeat, spec.warmup)
+    peak, peak_kind = memory_window_peak(device)
+    record: dict[str, Any] = {
+        "seconds": _median(seconds),
+        "seconds_runs": seconds,
+        "peak_mem_bytes": peak,
+        "peak_mem_kind": peak_kind,
+        "baseline_mem_bytes": baseline,
+        "flops": flops,
+        "flops_per_s": flops_per_second(flops, _median(seconds)),
+        "dtype": spec.dtype,
+        "height": spec.height,
+        "width": spec.width,
+        "views": spec.views,
+        "levels": spec.levels,
+        "mode": spec.mode,
+        "network": target.description,
+        "warmup": spec.warmup,
+        "channels_last": spec.channels_last,
+        "unit": "seconds per reference view",
+    }
+    feature = target.feature
+    if feature is not None:
+        stage = feature_stage(feature, batch, spec.levels, device, dtype, options.repeat, spec.warmup)
+        rest_seconds = max(record["seconds"] - stage["seconds"], 0.0)
+        rest_flops = None if flops is None else flops - stage["flops"]
+        record["per_stage"] = {
+            "feature": stage,
+            "rest": {
+                "seconds": rest_seconds,
+                "flops": rest_flops,
+                "flops_per_s": flops_per_second(rest_flops, rest_seconds),
+            },
+        }
+    if spec.compare_to_float32 and dtype != torch.float32:
+        record.update(_deviation_from_float32(target, batch, spec.levels, depth))
+    return record
+
+
+def _deviation_from_float32(
+    target: ForwardTarget, batch: MVSBatch, levels: int, depth: Tensor | None
+) -> dict[str, float]:
+    """Median / p90 / max |depth - depth_fp32| in mm of a reduced-precision run against float32."""
+    with torch.no_grad():
+        reference = target.depth(batch, levels).float()
+    if depth is None:
+        raise RuntimeError("no reduced-precision depth kept to compare with float32")
+    diff = (depth.float() - reference).abs().flatten()
+    diff = diff[torch.isfinite(diff)]
+    return {
+        "depth_dev_vs_fp32_mm_median": float(diff.median()),
+        "depth_dev_vs_fp32_mm_p90": float(diff.quantile(0.9)) if diff.numel() <= 16_000_000 else float("nan"),
+        "depth_dev_vs_fp32_mm_max": float(diff.max()),
+    }

@@ -1,0 +1,111 @@
+"""Timing, FLOP counting and peak-memory helpers shared by every benchmark record."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from mscvp_lit.runtime import peak_memory, reset_peak_memory
+
+
+def synchronize(device: torch.device) -> None:
+    """Wait for queued kernels so that wall-clock time covers the work (no-op on CPU)."""
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def current_rss_bytes() -> int:
+    """Resident set size of this process now (0 where /proc is unavailable)."""
+    status = Path("/proc/self/status")
+    if status.is_file():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+def start_memory_window(device: torch.device) -> int:
+    """Restart peak-memory tracking; returns the memory already in use (RSS, or CUDA allocated bytes)."""
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+        torch.cuda.reset_peak_memory_stats(device)
+        reset_peak_memory()
+        return int(torch.cuda.memory_allocated(device))
+    reset_peak_memory()
+    return current_rss_bytes()
+
+
+def memory_window_peak(device: torch.device) -> tuple[int, str]:
+    """``(bytes, kind)``: peak since :func:`start_memory_window` ("cuda" allocated or "rss")."""
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+        return int(torch.cuda.max_memory_allocated(device)), "cuda"
+    return peak_memory()
+
+
+def autocast_context(device: torch.device, dtype: torch.dtype) -> AbstractContextManager[Any]:
+    """``torch.autocast`` for a reduced-precision dtype; a null context for float32."""
+    if dtype == torch.float32:
+        return nullcontext()
+    return torch.autocast(device.type, dtype=dtype)
+
+
+def time_runs(fn: Callable[[], Any], device: torch.device, repeat: int) -> list[float]:
+    """Wall-clock seconds of ``repeat`` consecutive calls of ``fn``."""
+    if repeat < 1:
+        raise ValueError(f"repeat must be >= 1, got {repeat}")
+    seconds = []
+    for _ in range(repeat):
+        synchronize(device)
+        start = time.perf_counter()
+        fn()
+        synchronize(device)
+        seconds.append(time.perf_counter() - start)
+    return seconds
+
+
+def count_flops(fn: Callable[[], Any]) -> tuple[int, Any]:
+    """Run ``fn`` once under ``FlopCounterMode``; returns (total FLOPs, fn's result).
+
+    FLOPs are those torch's counter knows (matmul, convolutions and their backward, 2 per MAC);
+    grid_sample, softmax and element-wise ops are not counted.
+    """
+    counter = FlopCounterMode(display=False)
+    with counter:
+        result = fn()
+    return int(counter.get_total_flops()), result
+
+
+def flops_per_second(flops: int | None, seconds: float | None) -> float | None:
+    if flops is None or not seconds or seconds <= 0:
+        return None
+    return flops / seconds
+
+
+def measure_runs(
+    fn: Callable[[], Any], device: torch.device, repeat: int, warmup: bool
+) -> tuple[list[float], int, Any]:
+    """``(seconds of each timed run, FLOPs of one call, the last counted result)``.
+
+    With ``warmup`` an untimed FLOP-counted call comes first, then ``repeat`` timed calls. Without it
+    (the largest workloads) the first timed call is the FLOP-counted one and ``repeat - 1`` plain calls follow.
+    """
+    if warmup:
+        flops, result = count_flops(fn)
+        return time_runs(fn, device, repeat), flops, result
+    counted: dict[str, tuple[int, Any]] = {}
+
+    def counted_call() -> None:
+        counted["run"] = count_flops(fn)
+
+    seconds = time_runs(counted_call, device, 1)
+    if repeat > 1:
+        seconds += time_runs(fn, device, repeat - 1)
+    flops, result = counted["run"]
+    return seconds, flops, result

@@ -1,0 +1,43 @@
+"""Building the benchmarked networks from the project's real Hydra configs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import hydra
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import DictConfig
+from torch import nn
+
+from mscvp_lit.config import config_dir
+
+
+def compose_main(overrides: Sequence[str] = ()) -> DictConfig:
+    """The app's composed ``main`` config with ``overrides``, exactly as ``python -m mscvp_lit`` builds it."""
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose(config_name="main", overrides=list(overrides))
+
+
+def available_net_configs() -> list[str]:
+    """Option names of the ``model/net`` config group (``mscvp``, ``cvp``, ...)."""
+    return sorted(p.stem for p in (config_dir() / "model" / "net").glob("*.yaml"))
+
+
+def build_net(net_config: str, overrides: Sequence[str] = ()) -> nn.Module:
+    """Instantiate ``cfg.model.net`` for ``model/net=<net_config>`` plus ``overrides`` (random init)."""
+    if net_config not in available_net_configs():
+        raise ValueError(
+            f"no network config conf/model/net/{net_config}.yaml; available: {available_net_configs()}"
+        )
+    cfg = compose_main([f"model/net={net_config}", *overrides])
+    return hydra.utils.instantiate(cfg.model.net)
+
+
+def find_feature_extractor(net: nn.Module) -> nn.Module | None:
+    """The network's shared 2-D feature extractor (a submodule whose class name contains "Feature")."""
+    for module in net.modules():
+        if module is not net and "feature" in type(module).__name__.lower():
+            return module
+    return None

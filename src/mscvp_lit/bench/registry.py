@@ -1,0 +1,95 @@
+"""The named benchmark records.
+
+Names encode the workload: ``forward_<W>x<H>_v<views>_l<levels>_<mode>[_<dtype>]``,
+``train_step_<W>x<H>_v<views>_b<batch>``. Records whose name starts with ``selftest_`` are tiny
+versions of the real ones for the test suite; they run only when ``--only`` names them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_forward
+from mscvp_lit.bench.loader import LoaderSpec, run_loader
+from mscvp_lit.bench.pointclouds import EvalSpec, FusionSpec, run_dtu_eval, run_fusion
+from mscvp_lit.bench.train import TrainSpec, run_train_step
+
+SELFTEST_PREFIX = "selftest_"
+
+
+@dataclass(frozen=True)
+class Record:
+    """A named benchmark: ``run(options) -> record fields``; ``dtype`` is what its record reports."""
+
+    name: str
+    run: Callable[[RunOptions], dict[str, Any]]
+    dtype: str = "float32"
+
+    @property
+    def selftest(self) -> bool:
+        return self.name.startswith(SELFTEST_PREFIX)
+
+
+def _forward(name: str, spec: ForwardSpec) -> Record:
+    return Record(name, lambda options: run_forward(spec, options), spec.dtype)
+
+
+def _train(name: str, spec: TrainSpec) -> Record:
+    return Record(name, lambda options: run_train_step(spec, options), spec.dtype)
+
+
+RECORDS: tuple[Record, ...] = (
+    _forward("forward_320x256_v5_l3_default", ForwardSpec(256, 320, views=5, levels=3)),
+    _forward("forward_640x512_v5_l4_default", ForwardSpec(512, 640, views=5, levels=4)),
+    _forward("forward_640x512_v5_l4_faithful", ForwardSpec(512, 640, views=5, levels=4, mode="faithful")),
+    _forward("forward_640x512_v5_l4_cvp", ForwardSpec(512, 640, views=5, levels=4, mode="cvp")),
+    _forward(
+        "forward_640x512_v5_l4_default_bf16",
+        ForwardSpec(512, 640, views=5, levels=4, dtype="bfloat16", compare_to_float32=True),
+    ),
+    _forward("forward_1600x1184_v5_l6_default", ForwardSpec(1184, 1600, views=5, levels=6, warmup=False)),
+    Record(
+        "feature_640x512_v5_l4",
+        lambda options: run_feature_variants(ForwardSpec(512, 640, views=5, levels=4), options),
+    ),
+    _train("train_step_320x256_v3_b2", TrainSpec(256, 320, views=3, batch_size=2)),
+    Record("loader_dtu_320x256", lambda options: run_loader(LoaderSpec(256, 320, workers=2), options)),
+    Record(
+        "fusion_1600x1184", lambda options: run_fusion(FusionSpec(1184, 1600, views=6, sources=5), options)
+    ),
+    Record("dtu_eval", lambda options: run_dtu_eval(EvalSpec(3_000_000, 2_500_000), options), "float64"),
+    # tiny versions for the test suite
+    _forward("selftest_forward_64x48_v3_l3_default", ForwardSpec(48, 64, views=3, levels=3)),
+    _forward(
+        "selftest_forward_64x48_v3_l3_default_bf16",
+        ForwardSpec(48, 64, views=3, levels=3, dtype="bfloat16", compare_to_float32=True),
+    ),
+    Record(
+        "selftest_feature_64x48_v3_l3",
+        lambda options: run_feature_variants(ForwardSpec(48, 64, views=3, levels=3), options),
+    ),
+    _train("selftest_train_step_64x48_v3_b1", TrainSpec(48, 64, views=3, batch_size=1)),
+    Record(
+        "selftest_fusion_64x48", lambda options: run_fusion(FusionSpec(48, 64, views=4, sources=3), options)
+    ),
+    Record("selftest_dtu_eval", lambda options: run_dtu_eval(EvalSpec(20_000, 20_000), options), "float64"),
+)
+
+
+def find_record(name: str) -> Record:
+    for record in RECORDS:
+        if record.name == name:
+            return record
+    raise KeyError(f"no benchmark record named {name!r}; known: {[r.name for r in RECORDS]}")
+
+
+def select_records(only: str | None) -> list[Record]:
+    """The records to run: all regular ones, or those whose name contains ``only``.
+
+    ``selftest_`` records are selected only when ``only`` itself contains "selftest".
+    """
+    if only is None:
+        return [r for r in RECORDS if not r.selftest]
+    return [r for r in RECORDS if only in r.name and (not r.selftest or "selftest" in only)]
