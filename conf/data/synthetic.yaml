@@ -1,0 +1,42 @@
+# Built-in synthetic scenes (default): textured primitives with exact depth, DTU-like cameras (mm,
+# depth range 425..1065) and 7 lights, generated on first use into ${paths.cache_dir}/synthetic/<hash>.
+# Train: 5 scenes x 10 views x 7 lights = 350 samples at 160x128; val: 1 scene (light 3);
+# test: 2 scenes in the DTU evaluation layout, 5 views per sample, with DTU point-cloud ground truth.
+_target_: mscvp_lit.data.SyntheticDataModule
+root: ${paths.cache_dir}/synthetic
+# null: the generated ground truth (<root>/<hash>/dtu_gt), readable as datamodule.dtu_gt_root
+dtu_gt_root: null
+batch_size: 4
+val_batch_size: null
+test_batch_size: 1
+num_workers: 0
+pin_memory: false
+persistent_workers: false
+train_views: 3
+val_views: 3
+test_views: 5
+# generated image size [H, W]; K is written at this size
+image_size: [128, 160]
+# per-split [H, W] resize / crop (null: keep); e.g. train_resize=[256,320] image_interpolation=nearest
+train_resize: null
+train_crop: null
+val_resize: ${.train_resize}
+val_crop: ${.train_crop}
+test_resize: null
+test_crop: null
+crop_mode: top_left
+image_interpolation: nearest
+num_train_scenes: 5
+num_val_scenes: 1
+num_test_scenes: 2
+num_views: 10
+num_lights: 7
+scene_seed: 0
+# dtu | blendedmvs
+layout: dtu
+train_lights: null
+val_lights: [3]
+depth_num_planes: 256
+on_bad_sample: error
+validate: full
+shuffle: true

@@ -1,0 +1,109 @@
+"""Resize and crop of one view that keep its intrinsics consistent with the pixels.
+
+Resize to (H', W') scales K rows 0-1 by (W'/W, H'/H): ``K' = diag(sx, sy, 1) K`` (the cv2 area/nearest-
+exact resampling is centre-aligned; for the nearest x2 upsampling of the DTU training set it is exact).
+A crop with top-left corner (x0, y0) subtracts (x0, y0) from the principal point; a top-left crop leaves
+K unchanged. Depth maps are resized by nearest neighbour, so depths are never blended across edges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import numpy as np
+
+CropMode = Literal["top_left", "center"]
+
+INTERPOLATIONS = {
+    "nearest": cv2.INTER_NEAREST_EXACT,
+    "linear": cv2.INTER_LINEAR,
+    "area": cv2.INTER_AREA,
+    "cubic": cv2.INTER_CUBIC,
+}
+
+
+def _size(value: object, name: str) -> tuple[int, int] | None:
+    if value is None:
+        return None
+    try:
+        height, width = (int(v) for v in value)  # type: ignore[attr-defined]
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be [height, width] or null, got {value!r}") from err
+    if height <= 0 or width <= 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return height, width
+
+
+@dataclass(frozen=True)
+class ViewTransform:
+    """Resize every view to ``resize`` (H, W), then crop it to ``crop`` (H, W); either may be None."""
+
+    resize: tuple[int, int] | None = None
+    crop: tuple[int, int] | None = None
+    crop_mode: CropMode = "top_left"
+    interpolation: str = "linear"
+
+    @classmethod
+    def create(
+        cls,
+        resize: object = None,
+        crop: object = None,
+        crop_mode: str = "top_left",
+        interpolation: str = "linear",
+    ) -> ViewTransform:
+        """Build from config values (lists or None), validating them."""
+        if crop_mode not in ("top_left", "center"):
+            raise ValueError(f"crop_mode must be 'top_left' or 'center', got {crop_mode!r}")
+        if interpolation not in INTERPOLATIONS:
+            raise ValueError(f"interpolation must be one of {sorted(INTERPOLATIONS)}, got {interpolation!r}")
+        return cls(_size(resize, "resize"), _size(crop, "crop"), crop_mode, interpolation)  # type: ignore[arg-type]
+
+    def output_size(self, height: int, width: int) -> tuple[int, int]:
+        """Size after the transform of an input of (height, width); ValueError when the crop does not fit."""
+        size = self.resize or (height, width)
+        if self.crop is None:
+            return size
+        if self.crop[0] > size[0] or self.crop[1] > size[1]:
+            raise ValueError(
+                f"crop {self.crop[0]}x{self.crop[1]} (HxW) is larger than the image {size[0]}x{size[1]}"
+            )
+        return self.crop
+
+    def _crop_origin(self, height: int, width: int) -> tuple[int, int]:
+        """(y0, x0) of the crop in the resized image."""
+        if self.crop is None or self.crop_mode == "top_left":
+            return 0, 0
+        return (height - self.crop[0]) // 2, (width - self.crop[1]) // 2
+
+    def intrinsics(self, intrinsic: np.ndarray, height: int, width: int) -> np.ndarray:
+        """K [3, 3] of an input of (height, width) after the transform."""
+        k = np.array(intrinsic, dtype=np.float64, copy=True)
+        if self.resize is not None:
+            k[0] *= self.resize[1] / width
+            k[1] *= self.resize[0] / height
+            height, width = self.resize
+        y0, x0 = self._crop_origin(height, width)
+        k[0, 2] -= x0
+        k[1, 2] -= y0
+        return k
+
+    def _apply(self, array: np.ndarray, interpolation: int) -> np.ndarray:
+        height, width = array.shape[:2]
+        self.output_size(height, width)
+        if self.resize is not None and self.resize != (height, width):
+            array = cv2.resize(array, (self.resize[1], self.resize[0]), interpolation=interpolation)
+            height, width = self.resize
+        if self.crop is not None:
+            y0, x0 = self._crop_origin(height, width)
+            array = array[y0 : y0 + self.crop[0], x0 : x0 + self.crop[1]]
+        return np.ascontiguousarray(array)
+
+    def image(self, image: np.ndarray) -> np.ndarray:
+        """[H, W, 3] -> [H', W', 3] with the configured interpolation."""
+        return self._apply(image, INTERPOLATIONS[self.interpolation])
+
+    def depth(self, depth: np.ndarray) -> np.ndarray:
+        """[H, W] -> [H', W'] by nearest neighbour (centre-aligned)."""
+        return self._apply(depth, cv2.INTER_NEAREST_EXACT)
