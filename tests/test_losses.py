@@ -546,3 +546,56 @@ def test_paper_loss_on_random_network_output_is_finite_and_backpropagates() -> N
     grads = [p.grad for p in net.parameters() if p.requires_grad]
     assert any(g is not None and g.abs().sum() > 0 for g in grads)
     assert all(g is None or torch.isfinite(g).all() for g in grads)
+
+
+# official module prefix -> this network's module prefix; parameters are matched in order within a module
+OFFICIAL_MSCVP_MODULES = {
+    "featurePyramid.": "feature.",
+    "cost_reg_longrange.": "regularizers.long_range.",
+    "cost_reg_refine.": "regularizers.refine.",
+    "conf_est_net_stage2.": "auf.head.",
+}
+OFFICIAL_MSCVP_SCALARS = {
+    "gamma_s2": "plan.levels.1.strategy.gamma",
+    "beta_s2": "plan.levels.1.strategy.beta",
+    "confidence_gamma": "auf.alpha_c",
+    "confidence_beta": "auf.beta_c",
+}
+
+
+@pytest.mark.slow
+def test_code_loss_replays_the_official_training_loss(mscvp_train_fixture: dict) -> None:
+    """The official weights in the faithful network, one train-mode forward, CodeLoss: the official
+    loss and every term within 1e-5 relative."""
+    pytest.importorskip("mscvp_lit.models.network")
+    weights_file = MSCVP_TRAIN_FIXTURE.with_name("mscvp_mvsnet_weights.pt")
+    official = torch.load(weights_file, weights_only=True)["state_dict"]
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = compose(overrides=["+model/net=mscvp_official"])
+    net = instantiate(cfg.model.net)
+    own = net.state_dict()
+    converted = {}
+    for official_prefix, own_prefix in OFFICIAL_MSCVP_MODULES.items():
+        official_keys = [k for k in official if k.startswith(official_prefix)]
+        own_keys = [k for k in own if k.startswith(own_prefix)]
+        assert len(official_keys) == len(own_keys), (official_prefix, own_prefix)
+        for official_key, own_key in zip(official_keys, own_keys):
+            assert official[official_key].shape == own[own_key].shape, (official_key, own_key)
+            converted[own_key] = official[official_key]
+    for official_key, own_key in OFFICIAL_MSCVP_SCALARS.items():
+        converted[own_key] = official[official_key].reshape(own[own_key].shape)
+    net.load_state_dict(converted, strict=True)
+    net.train()
+    inputs = mscvp_train_fixture["inputs"]
+    output = net(
+        torch.cat([inputs["ref_img"][:, None], inputs["src_imgs"]], dim=1),
+        torch.cat([inputs["ref_in"][:, None], inputs["src_in"]], dim=1),
+        torch.cat([inputs["ref_ex"][:, None], inputs["src_ex"]], dim=1),
+        inputs["depth_min"],
+        inputs["depth_max"],
+    )
+    depth_gt = mscvp_train_fixture["depth_gt_list"][0]
+    terms = CodeLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
+    assert terms["total"].item() == pytest.approx(mscvp_train_fixture["loss"].item(), rel=1e-5)
+    for name in ("level0_sl1", "level1_focal", "level1_sl1", "level1_confidence", "level2_sl1"):
+        assert terms[name].item() == pytest.approx(mscvp_train_fixture["loss_terms"][name], rel=1e-5), name

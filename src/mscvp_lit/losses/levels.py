@@ -85,14 +85,14 @@ def check_level(level: LevelOutput, index: int) -> None:
     if depth.dim() != 3:
         raise ValueError(f"level {index}: depth must be [B,h,w], got shape {tuple(depth.shape)}")
     for key in ("hypotheses", "prob", "logits"):
-        tensor = level.get(key)
+        tensor: Tensor | None = level.get(key)  # type: ignore[assignment]
         if tensor is not None and (tensor.dim() != 4 or tensor.shape[:1] + tensor.shape[2:] != depth.shape):
             raise ValueError(
                 f"level {index}: {key} must be [B,D,h,w] with [B,h,w] = {tuple(depth.shape)}, "
                 f"got shape {tuple(tensor.shape)}"
             )
     for key in ("auf_confidence", "auf_sigma"):
-        tensor = level.get(key)
+        tensor = level.get(key)  # type: ignore[assignment]
         if tensor is not None and tensor.shape != depth.shape:
             raise ValueError(
                 f"level {index}: {key} must be [B,h,w] = {tuple(depth.shape)}, got shape {tuple(tensor.shape)}"
