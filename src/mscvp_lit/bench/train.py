@@ -42,7 +42,7 @@ def run_train_step(spec: TrainSpec, options: RunOptions) -> dict[str, Any]:
     device = torch.device(options.device)
     dtype = DTYPES[spec.dtype]
     torch.manual_seed(options.seed)
-    cfg = compose_main(spec.overrides)
+    cfg = compose_main(spec.overrides, with_data=False)
     net = hydra.utils.instantiate(cfg.model.net).to(device).train()
     loss_fn = hydra.utils.instantiate(cfg.model.loss).to(device)
     optimizer = hydra.utils.instantiate(cfg.model.optimizer)(params=net.parameters())

@@ -1,0 +1,162 @@
+"""Benchmark harness: inputs, record schema, atomic results, the CLI and a tiny real measurement."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_forward
+from mscvp_lit.bench.inputs import DTU_DEPTH_MAX, DTU_DEPTH_MIN, SCENE_DISTANCE, dtu_like_batch, project
+from mscvp_lit.bench.pointclouds import nearest_sources, plane_depths
+from mscvp_lit.bench.registry import RECORDS, select_records
+from mscvp_lit.bench.report import RecordError, read_records, validate_record, write_records
+
+REQUIRED_NAMES = {
+    "forward_320x256_v5_l3_default",
+    "forward_640x512_v5_l4_default",
+    "forward_640x512_v5_l4_faithful",
+    "forward_640x512_v5_l4_default_bf16",
+    "forward_1600x1184_v5_l6_default",
+    "train_step_320x256_v3_b2",
+    "loader_dtu_320x256",
+    "fusion_1600x1184",
+    "dtu_eval",
+}
+
+
+def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "mscvp_lit.bench", *args], capture_output=True, text=True, timeout=timeout
+    )
+
+
+def ok_record(**overrides: object) -> dict[str, object]:
+    record: dict[str, object] = {
+        "name": "x",
+        "status": "ok",
+        "seconds": 1.5,
+        "peak_mem_bytes": 10,
+        "flops": None,
+        "device": "cpu",
+        "dtype": "float32",
+        "torch": torch.__version__,
+        "threads": 2,
+    }
+    record.update(overrides)
+    return record
+
+
+def test_default_selection_has_every_required_record_and_no_selftest() -> None:
+    names = [r.name for r in select_records(None)]
+    assert set(names) >= REQUIRED_NAMES
+    assert not any(n.startswith("selftest_") for n in names)
+    assert len(names) == len(set(names))
+    assert [r.name for r in select_records("forward_640x512")] == [n for n in names if "forward_640x512" in n]
+    # self-tests run only when asked for by name
+    assert select_records("64x48") == []
+    assert {r.name for r in select_records("selftest_dtu")} == {"selftest_dtu_eval"}
+    assert len({r.name for r in RECORDS}) == len(RECORDS)
+
+
+def test_dtu_like_batch_follows_the_batch_contract_and_sees_the_scene() -> None:
+    batch = dtu_like_batch(48, 64, num_views=4, batch_size=2, seed=3)
+    assert batch["images"].shape == (2, 4, 3, 48, 64) and batch["images"].dtype == torch.float32
+    assert float(batch["images"].min()) >= 0.0 and float(batch["images"].max()) <= 1.0
+    assert batch["intrinsics"].shape == (2, 4, 3, 3) and batch["extrinsics"].shape == (2, 4, 4, 4)
+    assert batch["depth_min"].dtype == torch.float64 and batch["depth_min"].tolist() == [DTU_DEPTH_MIN] * 2
+    assert batch["depth_max"].tolist() == [DTU_DEPTH_MAX] * 2
+    assert batch["depth"].shape == (2, 48, 64) and bool(batch["mask"].all())
+    assert float(batch["depth"].min()) > DTU_DEPTH_MIN and float(batch["depth"].max()) < DTU_DEPTH_MAX
+    # the point SCENE_DISTANCE in front of the reference projects near the middle of every view
+    e_ref = batch["extrinsics"][0, 0].double()
+    centre_ref = -e_ref[:3, :3].T @ e_ref[:3, 3]
+    target = centre_ref + SCENE_DISTANCE * e_ref[2, :3]
+    for view in range(4):
+        pix, depth = project(target[None], batch["intrinsics"][0, view], batch["extrinsics"][0, view])
+        assert 0.2 * 64 < float(pix[0, 0]) < 0.8 * 64 and 0.2 * 48 < float(pix[0, 1]) < 0.8 * 48
+        assert DTU_DEPTH_MIN < float(depth[0]) < DTU_DEPTH_MAX
+    # sources are distinct cameras, a few centimetres from the reference
+    rot, trans = batch["extrinsics"][0, :, :3, :3].double(), batch["extrinsics"][0, :, :3, 3].double()
+    centres = -(rot.transpose(1, 2) @ trans.unsqueeze(-1)).squeeze(-1)
+    baselines = (centres[1:] - centres[0]).norm(dim=1)
+    assert bool(((baselines > 30) & (baselines < 200)).all())
+
+
+def test_plane_depths_agree_between_views() -> None:
+    batch = dtu_like_batch(60, 80, num_views=3)
+    k, e = batch["intrinsics"][0], batch["extrinsics"][0]
+    depths = plane_depths(k, e, 60, 80).double()
+    # back-project reference pixels, project into view 1, compare with view 1's own depth there
+    ys, xs = torch.meshgrid(torch.arange(20, 40), torch.arange(30, 50), indexing="ij")
+    pix = torch.stack([xs.flatten(), ys.flatten(), torch.ones(400, dtype=torch.long)], 1).double()
+    cam = torch.linalg.solve(k[0].double(), pix.T).T * depths[0][ys.flatten(), xs.flatten()].unsqueeze(1)
+    world = (cam - e[0, :3, 3].double()) @ e[0, :3, :3].double()
+    uv, z = project(world, k[1], e[1])
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] <= 79) & (uv[:, 1] >= 0) & (uv[:, 1] <= 59)
+    assert int(inside.sum()) > 300
+    nearest = depths[1][uv[inside, 1].round().long(), uv[inside, 0].round().long()]
+    assert float(((nearest - z[inside]).abs() / z[inside]).max()) < 0.01
+    assert nearest_sources(e, 2)[0] == [1, 2] or nearest_sources(e, 2)[0] == [2, 1]
+
+
+def test_validate_record_names_every_problem() -> None:
+    validate_record(ok_record())
+    with pytest.raises(RecordError, match=r"fusion_x: missing 'torch'.*'threads' has type str"):
+        validate_record(
+            {**{k: v for k, v in ok_record(name="fusion_x").items() if k != "torch"}, "threads": "2"}
+        )
+    with pytest.raises(RecordError, match="seconds > 0"):
+        validate_record(ok_record(seconds=0.0))
+    with pytest.raises(RecordError, match="needs an 'error'"):
+        validate_record(ok_record(status="failed", seconds=None))
+    validate_record(ok_record(status="failed", seconds=None, error="boom"))
+
+
+def test_write_records_is_atomic_and_leaves_no_temp_file(tmp_path: Path) -> None:
+    out = tmp_path / "nested" / "results.json"
+    write_records(out, [ok_record(name="a"), ok_record(name="b")])
+    assert [r["name"] for r in read_records(out)] == ["a", "b"]
+    before = out.read_text()
+    with pytest.raises(RecordError):
+        write_records(out, [ok_record(name="c"), {"name": "broken"}])
+    assert out.read_text() == before
+    assert sorted(p.name for p in out.parent.iterdir()) == ["results.json"]
+
+
+def test_tiny_forward_record_counts_the_feature_extractor_flops_exactly() -> None:
+    spec = ForwardSpec(48, 64, views=3, levels=3)
+    record = run_forward(spec, RunOptions(repeat=1))
+    assert record["seconds"] > 0 and record["peak_mem_bytes"] >= record["baseline_mem_bytes"] > 0
+    # 9 conv3x3 layers 3-64-64-64-32-32-32-16-16-16: 2 FLOPs per MAC, every pixel of every level and view
+    channels = [3, 64, 64, 64, 32, 32, 32, 16, 16, 16]
+    per_pixel = 2 * 9 * sum(a * b for a, b in itertools.pairwise(channels))
+    pixels = sum((48 >> i) * (64 >> i) for i in range(3)) * 3
+    feature = record["per_stage"]["feature"]
+    assert feature["flops"] == per_pixel * pixels
+    assert record["flops"] > feature["flops"] and record["per_stage"]["rest"]["flops"] > 0
+    assert record["flops_per_s"] == pytest.approx(record["flops"] / record["seconds"])
+
+
+def test_cli_only_nomatch_writes_an_empty_list(tmp_path: Path) -> None:
+    out = tmp_path / "results.json"
+    completed = run_cli("--out", str(out), "--only", "nomatch")
+    assert completed.returncode == 0, completed.stderr
+    assert json.loads(out.read_text()) == []
+
+
+def test_cli_runs_a_record_in_a_subprocess_and_writes_a_valid_entry(tmp_path: Path) -> None:
+    out = tmp_path / "results.json"
+    completed = run_cli("--out", str(out), "--only", "selftest_dtu_eval", "--threads", "1")
+    assert completed.returncode == 0, completed.stderr
+    (record,) = read_records(out)
+    assert record["name"] == "selftest_dtu_eval" and record["status"] == "ok"
+    assert record["threads"] == 1 and record["torch"] == torch.__version__ and record["device"] == "cpu"
+    assert record["peak_mem_bytes"] > 0 and record["throughput_unit"] == "points/s"
+    assert 0 < record["metrics"]["acc"] < 2 and 0 < record["metrics"]["comp"] < 2
+    assert "selftest_dtu_eval" in completed.stdout
