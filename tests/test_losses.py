@@ -548,6 +548,31 @@ def test_paper_loss_on_random_network_output_is_finite_and_backpropagates() -> N
     assert all(g is None or torch.isfinite(g).all() for g in grads)
 
 
+def test_cvp_loss_reproduces_the_official_cvp_training_loss() -> None:
+    """CVP-MVSNet's training loss from the stored official outputs (2 levels, valid = gt > 425)."""
+    path = SHARED / "fixtures" / "official" / "cvp_mvsnet_train.pt"
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    fx = torch.load(path, weights_only=True)
+    depth_est = fx["outputs"]["depth_est_list"]
+    levels: list[LevelOutput] = [
+        {"depth": d, "hypotheses": d.unsqueeze(1), "prob": torch.ones_like(d).unsqueeze(1), "logits": d.unsqueeze(1),
+         "strategy": "dhs3"}
+        for d in depth_est
+    ]  # fmt: skip
+    output: NetworkOutput = {
+        "depth": depth_est[0],
+        "confidence": torch.zeros_like(depth_est[0]),
+        "levels": levels,
+    }
+    depth_gt = fx["depth_gt_list"][0]
+    terms = CVPLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
+    assert set(terms) == {"total", "level0_sl1", "level1_sl1"}
+    for name, value in fx["loss_terms"].items():
+        assert terms[name].item() == pytest.approx(value, rel=1e-5), name
+    assert terms["total"].item() == pytest.approx(fx["loss"].item(), rel=1e-5)
+
+
 # official module prefix -> this network's module prefix; parameters are matched in order within a module
 OFFICIAL_MSCVP_MODULES = {
     "featurePyramid.": "feature.",
