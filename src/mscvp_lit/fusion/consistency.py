@@ -1,0 +1,249 @@
+"""Depth-map fusion by geometric consistency (MVSNet-pytorch / CasMVSNet style).
+
+For every reference view and each of its pair.txt sources: back-project the reference depth, project it
+into the source, sample the source depth bilinearly, back-project that point and project it into the
+reference. A source *agrees* at a pixel when the reprojection error is below ``reproj_px`` pixels and the
+relative depth difference below ``rel_depth``. A pixel is kept when its confidence exceeds
+``conf_threshold`` and at least ``min_views`` sources agree; its depth is the mean of the reference depth
+and the agreeing reprojected depths, and it is back-projected at the reference pixel with the reference
+colour.
+
+Several consistency rules may be given (sequences for ``reproj_px``, ``rel_depth``, ``min_views``): a
+pixel is kept when *any* rule holds, and the depth is averaged over the sources that agree under the
+strictest rule that holds (this is the dynamic consistency check, see ``presets.py``).
+
+Work is done one reference view at a time (memory: a few ``H x W`` tensors per source), in torch, on the
+device the depth maps are on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import Tensor
+
+ArrayLike = Tensor | np.ndarray
+
+
+def _as_tensor(value: ArrayLike, name: str, dtype: torch.dtype, device: torch.device | None = None) -> Tensor:
+    if isinstance(value, np.ndarray):
+        value = torch.from_numpy(np.ascontiguousarray(value))
+    if not isinstance(value, Tensor):
+        raise TypeError(f"fuse: `{name}` must be a torch.Tensor or numpy.ndarray, got {type(value).__name__}")
+    return value.to(device=device if device is not None else value.device, dtype=dtype)
+
+
+def _as_rules(
+    reproj_px: float | Sequence[float], rel_depth: float | Sequence[float], min_views: int | Sequence[int]
+) -> list[tuple[float, float, int]]:
+    """Normalise scalar-or-sequence thresholds to a list of (reproj_px, rel_depth, min_views) rules."""
+    values = [reproj_px, rel_depth, min_views]
+    lengths = {len(v) for v in values if isinstance(v, Sequence)}
+    if len(lengths) > 1:
+        raise ValueError(f"fuse: threshold sequences differ in length: {lengths}")
+    n = lengths.pop() if lengths else 1
+    if n == 0:
+        raise ValueError("fuse: empty threshold sequence")
+    expanded = [list(v) if isinstance(v, Sequence) else [v] * n for v in values]
+    rules = [(float(p), float(r), int(m)) for p, r, m in zip(*expanded)]
+    for p, r, m in rules:
+        if p <= 0 or r <= 0 or m < 0:
+            raise ValueError(f"fuse: invalid consistency rule reproj_px={p}, rel_depth={r}, min_views={m}")
+    return rules
+
+
+def _pixel_grid(height: int, width: int, device: torch.device) -> tuple[Tensor, Tensor]:
+    """Pixel-centre coordinates x [H,W], y [H,W] (integer pixel positions, the MVSNet convention)."""
+    ys, xs = torch.meshgrid(
+        torch.arange(height, device=device, dtype=torch.float32),
+        torch.arange(width, device=device, dtype=torch.float32),
+        indexing="ij",
+    )
+    return xs, ys
+
+
+def _relative_pose(extrinsic_from: Tensor, extrinsic_to: Tensor) -> tuple[Tensor, Tensor]:
+    """Rotation [3,3] and translation [3] mapping camera ``from`` coordinates to camera ``to`` (float64)."""
+    rel = extrinsic_to.double() @ torch.linalg.inv(extrinsic_from.double())
+    return rel[:3, :3], rel[:3, 3]
+
+
+def _transform(points: Tensor, rotation: Tensor, translation: Tensor) -> Tensor:
+    """Apply ``R p + t`` to points [3,N] (float32 result; R, t cast from float64)."""
+    return rotation.float() @ points + translation.float()[:, None]
+
+
+def _sample_bilinear(image: Tensor, x: Tensor, y: Tensor) -> Tensor:
+    """Bilinearly sample ``image`` [H,W] at pixel positions x, y [N] (zeros outside)."""
+    height, width = image.shape
+    grid = torch.stack([2.0 * x / max(width - 1, 1) - 1.0, 2.0 * y / max(height - 1, 1) - 1.0], dim=-1)
+    sampled = torch.nn.functional.grid_sample(
+        image[None, None], grid[None, None], mode="bilinear", padding_mode="zeros", align_corners=True
+    )
+    return sampled.view(-1)
+
+
+def reproject_source(
+    depth_ref: Tensor,
+    k_ref: Tensor,
+    extrinsic_ref: Tensor,
+    depth_src: Tensor,
+    k_src: Tensor,
+    extrinsic_src: Tensor,
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Round-trip the reference depth through one source view.
+
+    Args:
+        depth_ref: [H,W] reference depth (<= 0 means no depth).
+        k_ref, k_src: [3,3] intrinsics. extrinsic_ref, extrinsic_src: [4,4] world-to-camera.
+        depth_src: [Hs,Ws] source depth.
+    Returns:
+        reproj_error [H,W] pixels, depth_reprojected [H,W] (depth in the reference camera of the point
+        recovered from the source), valid [H,W] bool (projection inside the source, positive depths).
+    """
+    height, width = depth_ref.shape
+    src_h, src_w = depth_src.shape
+    device = depth_ref.device
+    xs, ys = _pixel_grid(height, width, device)
+    pix = torch.stack([xs.reshape(-1), ys.reshape(-1), torch.ones_like(xs).reshape(-1)])  # [3,N]
+    k_ref64, k_src64 = k_ref.double(), k_src.double()
+    cam_ref = (torch.linalg.inv(k_ref64).float() @ pix) * depth_ref.reshape(1, -1)
+    rot, trans = _relative_pose(extrinsic_ref, extrinsic_src)
+    cam_src = _transform(cam_ref, rot, trans)
+    z_src = cam_src[2]
+    proj = k_src64.float() @ cam_src
+    safe_z = torch.where(z_src > 0, z_src, torch.ones_like(z_src))
+    x_src, y_src = proj[0] / safe_z, proj[1] / safe_z
+    inside = (z_src > 0) & (x_src >= 0) & (x_src <= src_w - 1) & (y_src >= 0) & (y_src <= src_h - 1)
+    sampled = _sample_bilinear(depth_src, x_src, y_src)
+    # back-project the source point at the sampled depth and bring it into the reference camera
+    pix_src = torch.stack([x_src, y_src, torch.ones_like(x_src)])
+    cam_src_back = (torch.linalg.inv(k_src64).float() @ pix_src) * sampled[None]
+    rot_back, trans_back = _relative_pose(extrinsic_src, extrinsic_ref)
+    cam_ref_back = _transform(cam_src_back, rot_back, trans_back)
+    depth_reprojected = cam_ref_back[2]
+    proj_ref = k_ref64.float() @ cam_ref_back
+    safe_back = torch.where(depth_reprojected > 0, depth_reprojected, torch.ones_like(depth_reprojected))
+    x_back, y_back = proj_ref[0] / safe_back, proj_ref[1] / safe_back
+    error = torch.sqrt((x_back - pix[0]) ** 2 + (y_back - pix[1]) ** 2)
+    valid = inside & (sampled > 0) & (depth_reprojected > 0) & (depth_ref.reshape(-1) > 0)
+    shape = (height, width)
+    return error.view(shape), depth_reprojected.view(shape), valid.view(shape)
+
+
+def consistency_mask(
+    depths: Tensor,
+    confidences: Tensor,
+    intrinsics: Tensor,
+    extrinsics: Tensor,
+    ref: int,
+    sources: Sequence[int],
+    conf_threshold: float,
+    rules: Sequence[tuple[float, float, int]],
+) -> tuple[Tensor, Tensor]:
+    """Keep-mask [H,W] bool and fused depth [H,W] of reference view ``ref`` (see module docstring)."""
+    depth_ref = depths[ref]
+    num_rules = len(rules)
+    agree_counts = torch.zeros((num_rules, *depth_ref.shape), dtype=torch.int32, device=depth_ref.device)
+    depth_sums = torch.zeros((num_rules, *depth_ref.shape), dtype=torch.float32, device=depth_ref.device)
+    for src in sources:
+        error, depth_reprojected, valid = reproject_source(
+            depth_ref, intrinsics[ref], extrinsics[ref], depths[src], intrinsics[src], extrinsics[src]
+        )
+        rel = (depth_reprojected - depth_ref).abs() / depth_ref.clamp_min(1e-12)
+        for i, (px, rel_max, _) in enumerate(rules):
+            agree = valid & (error < px) & (rel < rel_max)
+            agree_counts[i] += agree.int()
+            depth_sums[i] += torch.where(agree, depth_reprojected, torch.zeros_like(depth_reprojected))
+    keep = torch.zeros_like(depth_ref, dtype=torch.bool)
+    fused = torch.zeros_like(depth_ref)
+    decided = torch.zeros_like(keep)
+    # the rules are tried strictest first (they are listed in that order); the first one that holds
+    # decides which agreeing depths are averaged
+    for i, (_, _, needed) in enumerate(rules):
+        holds = (agree_counts[i] >= needed) & ~decided
+        fused = torch.where(holds, (depth_ref + depth_sums[i]) / (1 + agree_counts[i]).float(), fused)
+        keep |= holds
+        decided |= holds
+    keep &= (confidences[ref] > conf_threshold) & (depth_ref > 0)
+    return keep, fused
+
+
+def fuse(
+    depths: ArrayLike,
+    confidences: ArrayLike,
+    intrinsics: ArrayLike,
+    extrinsics: ArrayLike,
+    pairs: Sequence[Sequence[int]],
+    images: ArrayLike | None = None,
+    *,
+    conf_threshold: float,
+    reproj_px: float | Sequence[float],
+    rel_depth: float | Sequence[float],
+    min_views: int | Sequence[int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fuse per-view depth maps into one coloured point cloud.
+
+    Args:
+        depths: [V,H,W] depth maps (<= 0 = no depth). confidences: [V,H,W] in [0,1].
+        intrinsics: [V,3,3] at the depth maps' resolution. extrinsics: [V,4,4] world-to-camera.
+        pairs: per view, the source view indices (into V) to check against, best first.
+        images: [V,H,W,3] uint8 RGB or None (then all points are grey 128).
+        conf_threshold: keep pixels with confidence strictly above it.
+        reproj_px, rel_depth, min_views: one consistency rule, or equal-length sequences of rules ordered
+            strictest first (a pixel is kept when any rule holds).
+    Returns:
+        points [N,3] float32 world coordinates, colors [N,3] uint8 (numpy).
+    """
+    depth_t = _as_tensor(depths, "depths", torch.float32)
+    device = depth_t.device
+    conf_t = _as_tensor(confidences, "confidences", torch.float32, device)
+    k_t = _as_tensor(intrinsics, "intrinsics", torch.float64, device)
+    e_t = _as_tensor(extrinsics, "extrinsics", torch.float64, device)
+    if depth_t.ndim != 3:
+        raise ValueError(f"fuse: depths must be [V,H,W], got shape {tuple(depth_t.shape)}")
+    num_views, height, width = depth_t.shape
+    if conf_t.shape != depth_t.shape:
+        raise ValueError(
+            f"fuse: confidences shape {tuple(conf_t.shape)} != depths shape {tuple(depth_t.shape)}"
+        )
+    if k_t.shape != (num_views, 3, 3) or e_t.shape != (num_views, 4, 4):
+        raise ValueError(
+            f"fuse: intrinsics {tuple(k_t.shape)} / extrinsics {tuple(e_t.shape)} do not match V={num_views}"
+        )
+    if len(pairs) != num_views:
+        raise ValueError(f"fuse: pairs has {len(pairs)} entries for {num_views} views")
+    image_t: Tensor | None = None
+    if images is not None:
+        image_t = _as_tensor(images, "images", torch.uint8, device)
+        if image_t.shape != (num_views, height, width, 3):
+            raise ValueError(
+                f"fuse: images must be [V,H,W,3]={num_views, height, width, 3}, got {tuple(image_t.shape)}"
+            )
+    rules = _as_rules(reproj_px, rel_depth, min_views)
+    xs, ys = _pixel_grid(height, width, device)
+    all_points: list[np.ndarray] = []
+    all_colors: list[np.ndarray] = []
+    for ref in range(num_views):
+        sources = [int(s) for s in pairs[ref] if int(s) != ref]
+        for s in sources:
+            if not 0 <= s < num_views:
+                raise ValueError(f"fuse: pairs[{ref}] names source index {s}, outside 0..{num_views - 1}")
+        keep, fused = consistency_mask(depth_t, conf_t, k_t, e_t, ref, sources, conf_threshold, rules)
+        if not bool(keep.any()):
+            continue
+        d = fused[keep]
+        pix = torch.stack([xs[keep], ys[keep], torch.ones_like(d)])
+        cam = (torch.linalg.inv(k_t[ref]).float() @ pix) * d[None]
+        rot, trans = _relative_pose(e_t[ref], torch.eye(4, dtype=torch.float64, device=device))
+        world = _transform(cam, rot, trans).T
+        all_points.append(world.cpu().numpy().astype(np.float32))
+        if image_t is not None:
+            all_colors.append(image_t[ref][keep].cpu().numpy())
+        else:
+            all_colors.append(np.full((d.numel(), 3), 128, dtype=np.uint8))
+    if not all_points:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)
+    return np.concatenate(all_points), np.concatenate(all_colors)
