@@ -1,0 +1,196 @@
+"""Colourised previews of depth / confidence / error maps and the depth-search-range figure (paper Fig. 3b).
+
+Everything is drawn with numpy + OpenCV and returned as RGB uint8 arrays ``[H,W,3]``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+# RGB colours of the range figure
+_BAND = (173, 206, 240)
+_BAND_EDGE = (70, 130, 200)
+_GT = (20, 150, 40)
+_PRED = (220, 40, 40)
+_AXIS = (60, 60, 60)
+_TEXT = (20, 20, 20)
+
+
+def colorize(
+    values: np.ndarray,
+    vmin: float,
+    vmax: float,
+    valid: np.ndarray | None = None,
+    colormap: int = cv2.COLORMAP_TURBO,
+) -> np.ndarray:
+    """Map values [H,W] linearly from [vmin, vmax] through an OpenCV colormap; invalid pixels are black.
+
+    Returns: RGB uint8 [H,W,3].
+    """
+    values = np.asarray(values, dtype=np.float64)
+    valid = np.isfinite(values) if valid is None else np.asarray(valid, dtype=bool) & np.isfinite(values)
+    scale = max(float(vmax) - float(vmin), 1e-12)
+    normalised = np.clip((np.where(valid, values, vmin) - vmin) / scale, 0.0, 1.0)
+    bgr = cv2.applyColorMap(np.round(normalised * 255).astype(np.uint8), colormap)
+    rgb = bgr[..., ::-1].copy()
+    rgb[~valid] = 0
+    return rgb
+
+
+def colorize_depth(depth: np.ndarray, depth_min: float, depth_max: float) -> np.ndarray:
+    """Depth [H,W] in [depth_min, depth_max] (<= 0 = none) as RGB uint8 [H,W,3] (turbo)."""
+    return colorize(depth, depth_min, depth_max, valid=np.asarray(depth) > 0)
+
+
+def colorize_confidence(confidence: np.ndarray) -> np.ndarray:
+    """Confidence [H,W] in [0, 1] as RGB uint8 [H,W,3] (inferno)."""
+    return colorize(confidence, 0.0, 1.0, colormap=cv2.COLORMAP_INFERNO)
+
+
+def colorize_error(depth: np.ndarray, depth_gt: np.ndarray, mask: np.ndarray, vmax: float) -> np.ndarray:
+    """Absolute depth error [H,W] clipped at ``vmax`` where ``mask`` is true, as RGB uint8 [H,W,3]
+    (black outside the mask)."""
+    error = np.abs(np.asarray(depth, np.float64) - np.asarray(depth_gt, np.float64))
+    return colorize(error, 0.0, vmax, valid=np.asarray(mask, bool), colormap=cv2.COLORMAP_JET)
+
+
+def write_png(path: str | Path, rgb: np.ndarray) -> Path:
+    """Write an RGB uint8 image atomically (temp file + rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ok, encoded = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError(f"could not encode PNG for {path}")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(encoded.tobytes())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _put_text(canvas: np.ndarray, text: str, origin: tuple[int, int], scale: float = 0.45) -> None:
+    cv2.putText(canvas, text, origin, cv2.FONT_HERSHEY_SIMPLEX, scale, _TEXT, 1, cv2.LINE_AA)
+
+
+def _polyline(
+    canvas: np.ndarray, xs: np.ndarray, ys: np.ndarray, valid: np.ndarray, color: tuple[int, ...]
+) -> None:
+    """Draw connected runs of valid samples."""
+    points = np.stack([xs, ys], axis=1).round().astype(np.int32)
+    start = None
+    for i in range(len(points) + 1):
+        ok = i < len(points) and bool(valid[i])
+        if ok and start is None:
+            start = i
+        elif not ok and start is not None:
+            run = points[start:i]
+            if len(run) == 1:
+                cv2.circle(canvas, tuple(int(v) for v in run[0]), 1, color, -1, cv2.LINE_AA)
+            else:
+                cv2.polylines(canvas, [run.reshape(-1, 1, 2)], False, color, 1, cv2.LINE_AA)
+            start = None
+
+
+def depth_range_figure(
+    levels: Sequence[dict[str, np.ndarray]],
+    depth_gt: np.ndarray | None = None,
+    mask_gt: np.ndarray | None = None,
+    *,
+    row_fraction: float = 0.5,
+    panel_width: int = 800,
+    panel_height: int = 180,
+    title: str = "",
+) -> np.ndarray:
+    """The per-level depth search range along one image row (paper Fig. 3b).
+
+    Args:
+        levels: finest first; each with ``depth``, ``hyp_min``, ``hyp_max`` as [h,w] arrays.
+        depth_gt: [H,W] ground truth at the finest size (0 / ``mask_gt`` false = unknown), or None.
+        row_fraction: which row, as a fraction of the height (the same image row at every level).
+    Returns:
+        RGB uint8 image: one panel per level (coarsest on top), x = image column, y = depth; the band is
+        [hyp_min, hyp_max], green = GT (nearest-sampled to the level's grid), red = prediction.
+    """
+    if not levels:
+        raise ValueError("depth_range_figure: no levels given")
+    if not 0.0 <= row_fraction <= 1.0:
+        raise ValueError(f"depth_range_figure: row_fraction must be in [0, 1], got {row_fraction}")
+    full_h, full_w = np.asarray(levels[0]["depth"]).shape
+    if depth_gt is not None:
+        full_h, full_w = np.asarray(depth_gt).shape
+    rows = []
+    for level in levels:
+        depth = np.asarray(level["depth"], dtype=np.float64)
+        h, w = depth.shape
+        r = round(row_fraction * (h - 1))
+        entry = {
+            "size": (h, w),
+            "x": (np.arange(w) + 0.5) * full_w / w,
+            "pred": depth[r],
+            "lo": np.asarray(level["hyp_min"], dtype=np.float64)[r],
+            "hi": np.asarray(level["hyp_max"], dtype=np.float64)[r],
+        }
+        if depth_gt is not None:
+            gt = np.asarray(depth_gt, dtype=np.float64)
+            valid = gt > 0 if mask_gt is None else (np.asarray(mask_gt, bool) & (gt > 0))
+            gr = min(int(r * full_h / h), full_h - 1)
+            gc = np.minimum((np.arange(w) * full_w / w).astype(np.int64), full_w - 1)
+            entry["gt"], entry["gt_valid"] = gt[gr, gc], valid[gr, gc]
+        rows.append(entry)
+    finite = np.concatenate([np.r_[e["lo"], e["hi"], e["pred"]] for e in rows])
+    finite = finite[np.isfinite(finite)]
+    if depth_gt is not None:
+        gts = np.concatenate([e["gt"][e["gt_valid"]] for e in rows])
+        finite = np.r_[finite, gts]
+    lo_all, hi_all = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    margin = 0.05 * max(hi_all - lo_all, 1e-6)
+    y_lo, y_hi = lo_all - margin, hi_all + margin
+    left, right, top, bottom = 70, 10, 22, 18
+    plot_w, plot_h = panel_width - left - right, panel_height - top - bottom
+
+    def to_px(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        px = left + x / full_w * plot_w
+        py = top + (y_hi - y) / (y_hi - y_lo) * plot_h
+        return px, py
+
+    panels = []
+    for index in reversed(range(len(rows))):  # coarsest on top
+        e = rows[index]
+        canvas = np.full((panel_height, panel_width, 3), 255, np.uint8)
+        band_ok = np.isfinite(e["lo"]) & np.isfinite(e["hi"])
+        xs_lo, ys_lo = to_px(e["x"], e["lo"])
+        xs_hi, ys_hi = to_px(e["x"], e["hi"])
+        half = 0.5 * plot_w / len(e["x"])
+        for i in np.nonzero(band_ok)[0]:  # one filled column per level pixel
+            x0, x1 = round(xs_lo[i] - half), round(xs_lo[i] + half)
+            cv2.rectangle(canvas, (x0, round(ys_hi[i])), (max(x1, x0), round(ys_lo[i])), _BAND, -1)
+        _polyline(canvas, xs_lo, ys_lo, band_ok, _BAND_EDGE)
+        _polyline(canvas, xs_hi, ys_hi, band_ok, _BAND_EDGE)
+        if "gt" in e:
+            gx, gy = to_px(e["x"], e["gt"])
+            _polyline(canvas, gx, gy, e["gt_valid"], _GT)
+        px_, py_ = to_px(e["x"], e["pred"])
+        _polyline(canvas, px_, py_, np.isfinite(e["pred"]) & (e["pred"] > 0), _PRED)
+        cv2.rectangle(canvas, (left, top), (left + plot_w, top + plot_h), _AXIS, 1)
+        h, w = e["size"]
+        width_mean = float(np.nanmean(e["hi"] - e["lo"])) if band_ok.any() else float("nan")
+        _put_text(canvas, f"level {index} ({w}x{h})  mean range {width_mean:.3g}", (left, top - 6))
+        _put_text(canvas, f"{y_hi:.4g}", (2, top + 10), 0.38)
+        _put_text(canvas, f"{y_lo:.4g}", (2, top + plot_h), 0.38)
+        panels.append(canvas)
+    header = np.full((24, panel_width, 3), 255, np.uint8)
+    legend = f"{title}  band: [hyp_min, hyp_max]  red: prediction" + (
+        "  green: GT" if depth_gt is not None else ""
+    )
+    _put_text(header, legend.strip(), (6, 16))
+    return np.concatenate([header, *panels], axis=0)
