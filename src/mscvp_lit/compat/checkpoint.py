@@ -1,0 +1,82 @@
+"""Legacy official checkpoints: reading them and converting them to Lightning checkpoints."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from mscvp_lit.compat.builders import faithful_network
+from mscvp_lit.compat.keys import check_variant
+from mscvp_lit.compat.model import official_to_project_state_dict
+
+# the LightningModule ``MVSModule`` holds the network as ``self.net``
+LIGHTNING_NET_PREFIX = "net."
+# the app config that evaluates a converted checkpoint of each variant
+FAITHFUL_NET_CONFIG = {"cvp_mvsnet": "cvp_official", "mscvp_mvsnet": "mscvp_official"}
+
+
+def load_official_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a legacy official checkpoint ``{'epoch', 'model', 'optimizer'}`` (or a bare state dict).
+
+    These files are plain pickles written by ``torch.save`` in the official training scripts, so this
+    explicit legacy path uses ``torch.load(weights_only=False)``, which can execute code from the file:
+    only load checkpoints you trust.
+
+    Returns:
+        ``{"epoch": int | None, "model": state dict, "optimizer": dict | None}``.
+    Raises:
+        FileNotFoundError, ValueError: naming the file when it is missing or not a checkpoint.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"official checkpoint {path} does not exist")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:  # corrupt or not a torch file
+        raise ValueError(f"{path} is not a readable torch checkpoint: {err}") from err
+    if isinstance(data, dict) and "model" in data and isinstance(data["model"], dict):
+        return {"epoch": data.get("epoch"), "model": data["model"], "optimizer": data.get("optimizer")}
+    if isinstance(data, dict) and data and all(isinstance(v, torch.Tensor) for v in data.values()):
+        return {"epoch": None, "model": data, "optimizer": None}
+    raise ValueError(
+        f"{path} holds neither an official checkpoint {{'epoch', 'model', 'optimizer'}} nor a state dict"
+    )
+
+
+def convert_official_checkpoint(
+    source: str | os.PathLike[str], target: str | os.PathLike[str], variant: str, num_levels: int = 3
+) -> Path:
+    """Write a Lightning-style checkpoint (``state_dict`` keys ``net.*``) for ``trainer.test(ckpt_path=...)``.
+
+    The keys follow the faithful network of ``model/net=cvp_official`` / ``mscvp_official``. The output is
+    written to a temporary file in the target directory and renamed, so no partial file is left behind.
+    """
+    check_variant(variant)
+    checkpoint = load_official_checkpoint(source)
+    expected = list(faithful_network(variant, num_levels, "test").state_dict())
+    renamed = official_to_project_state_dict(variant, checkpoint["model"], expected)
+    import lightning
+
+    epoch = checkpoint["epoch"]
+    payload = {
+        "state_dict": {LIGHTNING_NET_PREFIX + k: v for k, v in renamed.items()},
+        "epoch": int(epoch) if epoch is not None else 0,
+        "global_step": 0,
+        "pytorch-lightning_version": lightning.__version__,
+        "hyper_parameters": {"official_variant": variant, "net_config": FAITHFUL_NET_CONFIG[variant]},
+    }
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        torch.save(payload, tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target

@@ -1,0 +1,76 @@
+"""The official training losses (CVP-MVSNet ``train.py``, MSCVP-MVSNet ``train_final.py``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from torch import Tensor
+
+from mscvp_lit.compat.keys import check_variant
+from mscvp_lit.losses import confidence_loss_code, smooth_l1_masked, stereo_focal_loss_code, unimodal_target
+
+# train_final.py: level weights finest first, focal exponent, confidence weight
+MSCVP_LEVEL_WEIGHTS = (2.0, 1.0, 0.5)
+MSCVP_FOCAL_GAMMA = 50.0
+MSCVP_CONFIDENCE_WEIGHT = 80.0
+# train.py: pixels with ground truth above this depth (mm) are valid
+CVP_VALID_DEPTH = 425.0
+
+
+def official_loss_terms(
+    variant: str, outputs: Mapping[str, Any], depth_gt_levels: Sequence[Tensor]
+) -> dict[str, Tensor]:
+    """Every term of the official loss; ``total`` is what the official script back-propagates.
+
+    Args:
+        variant: "cvp_mvsnet" or "mscvp_mvsnet".
+        outputs: :class:`OfficialModel` outputs (official keys).
+        depth_gt_levels: list of [B,h,w] ground truth, finest first, 0 = invalid.
+    """
+    check_variant(variant)
+    estimates = outputs["depth_est_list"]
+    if len(depth_gt_levels) < len(estimates):
+        raise ValueError(f"{len(estimates)} depth levels but only {len(depth_gt_levels)} ground-truth levels")
+    terms: dict[str, Tensor] = {}
+    total: Tensor | None = None
+    for i, est in enumerate(estimates):
+        gt = depth_gt_levels[i].float()
+        if variant == "cvp_mvsnet":
+            term = smooth_l1_masked(est, gt, gt > CVP_VALID_DEPTH)
+            terms[f"level{i}_sl1"] = term
+        else:
+            if i >= len(MSCVP_LEVEL_WEIGHTS):
+                raise ValueError(
+                    f"the official MSCVP loss weights {len(MSCVP_LEVEL_WEIGHTS)} levels, got {len(estimates)}"
+                )
+            mask = gt > 0
+            sl1 = smooth_l1_masked(est, gt, mask)
+            terms[f"level{i}_sl1"] = sl1
+            if i == 1:
+                target = unimodal_target(
+                    outputs["depth_index"], gt * mask, outputs["variances"][0].squeeze(1)
+                )
+                focal = stereo_focal_loss_code(
+                    outputs["cost_volumn"][0], target, mask, gamma=MSCVP_FOCAL_GAMMA
+                )
+                conf = confidence_loss_code(outputs["confidences"][0])
+                terms["level1_focal"] = focal
+                terms["level1_confidence"] = conf
+                term = (focal + sl1 + MSCVP_CONFIDENCE_WEIGHT * conf) * MSCVP_LEVEL_WEIGHTS[i]
+            else:
+                term = sl1 * MSCVP_LEVEL_WEIGHTS[i]
+        total = term if total is None else total + term
+    assert total is not None
+    terms["total"] = total
+    return terms
+
+
+def official_loss(variant: str, outputs: Mapping[str, Any], depth_gt_levels: Sequence[Tensor]) -> Tensor:
+    """The official training loss (scalar tensor) for ``OfficialModel`` outputs.
+
+    CVP-MVSNet: sum over levels of smooth L1 on pixels with gt > 425. MSCVP-MVSNet: weights (2, 1, 0.5)
+    finest first on gt > 0; level 1 adds the released stereo focal loss (gamma 50, on the probabilities:
+    a double softmax) and 80 x the released confidence loss (a double sigmoid).
+    """
+    return official_loss_terms(variant, outputs, depth_gt_levels)["total"]

@@ -1,0 +1,195 @@
+"""The faithful mode reproduces the official CVP-MVSNet / MSCVP-MVSNet fixtures (shared/fixtures/official)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from mscvp_lit.compat import (
+    OfficialModel,
+    convert_official_checkpoint,
+    load_official_checkpoint,
+    official_loss,
+    official_loss_terms,
+)
+from mscvp_lit.compat.__main__ import main as compat_main
+
+FIXTURES = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "official"
+# gradients that are exactly zero in exact arithmetic (softmax over depth is shift-invariant)
+ZERO_GRADIENTS = {"cost_reg_refine.prob0.bias"}
+
+
+def _fixture(name: str) -> dict:
+    path = FIXTURES / f"{name}.pt"
+    if not path.is_file():
+        pytest.skip(f"official fixture {path} is not available")
+    return torch.load(path, weights_only=True)
+
+
+def _model(fixture: dict) -> OfficialModel:
+    weights = torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+    args = fixture["args"]
+    model = OfficialModel(fixture["variant"], args["nsrc"], args["nscale"], args["mode"])
+    model.load_state_dict(weights)
+    return model
+
+
+def _assert_depths(outputs: dict, fixture: dict, atol: float) -> None:
+    expected = fixture["outputs"]["depth_est_list"]
+    assert len(outputs["depth_est_list"]) == len(expected)
+    for level, (ours, theirs) in enumerate(zip(outputs["depth_est_list"], expected)):
+        assert ours.shape == theirs.shape, f"level {level}"
+        err = (ours - theirs).abs().max().item()
+        assert err <= atol, f"level {level}: max depth difference {err} mm > {atol} mm"
+
+
+def _assert_mostly_close(ours: torch.Tensor, theirs: torch.Tensor, atol: float, fraction: float) -> None:
+    assert ours.shape == theirs.shape
+    close = ((ours - theirs).abs() <= atol).float().mean().item()
+    assert close >= fraction, f"only {close:.5f} of the values are within {atol}"
+
+
+@pytest.mark.parametrize("name", ["cvp_mvsnet_test", "mscvp_mvsnet_test"])
+def test_test_mode_fixture(name: str) -> None:
+    fixture = _fixture(name)
+    model = _model(fixture).eval()
+    with torch.no_grad():
+        outputs = model(**fixture["inputs"])
+    _assert_depths(outputs, fixture, atol=1e-2)
+    _assert_mostly_close(outputs["prob_confidence"], fixture["outputs"]["prob_confidence"], 1e-4, 0.999)
+    if fixture["variant"] == "mscvp_mvsnet":
+        ref = fixture["outputs"]
+        assert (outputs["depth_index"] - ref["depth_index"]).abs().max().item() <= 1e-2
+        _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], 1e-4, 0.999)
+        _assert_mostly_close(outputs["cost_volumn"][0], ref["cost_volumn"][0], 1e-4, 0.999)
+    coarse = fixture["intermediates"]["coarse_depth_hypos"]
+    ours = outputs["network_output"]["levels"][-1]["hypotheses"][:, :, 0, 0]
+    assert torch.allclose(ours, coarse, rtol=0, atol=1e-4)
+
+
+def _run_train_fixture(name: str) -> None:
+    fixture = _fixture(name)
+    model = _model(fixture).train()
+    outputs = model(**fixture["inputs"])
+    _assert_depths(outputs, fixture, atol=5e-2)
+    ref = fixture["outputs"]
+    if "prob_confidence" in ref:
+        _assert_mostly_close(outputs["prob_confidence"], ref["prob_confidence"], 1e-4, 0.999)
+    if "confidences" in ref:
+        _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], 1e-3, 0.999)
+    if "depth_index_first" in ref:
+        assert (outputs["depth_index"][:, 0] - ref["depth_index_first"]).abs().max().item() <= 5e-2
+
+    terms = official_loss_terms(fixture["variant"], outputs, fixture["depth_gt_list"])
+    for key, value in fixture["loss_terms"].items():
+        if key in terms:
+            assert terms[key].item() == pytest.approx(value, rel=1e-5), key
+    loss = official_loss(fixture["variant"], outputs, fixture["depth_gt_list"])
+    assert loss.item() == pytest.approx(fixture["loss"].item(), rel=1e-5)
+
+    loss.backward()
+    grads, expected = model.official_grads(), fixture["grads"]
+    assert set(grads) == set(expected)
+    num = sum(((grads[k] - expected[k]) ** 2).sum() for k in expected if k not in ZERO_GRADIENTS)
+    den = sum((expected[k] ** 2).sum() for k in expected if k not in ZERO_GRADIENTS)
+    assert (num / den).sqrt().item() <= 1e-2
+    for key, theirs in expected.items():
+        ours = grads[key]
+        assert ours is not None, key
+        if key in ZERO_GRADIENTS:
+            assert ours.abs().max().item() < 1e-2, key
+            continue
+        rel = ((ours - theirs).norm() / theirs.norm()).item()
+        assert rel <= 1e-1, f"{key}: relative gradient error {rel}"
+
+    # BatchNorm running statistics after the forward
+    state = model.official_state_dict()
+    for key, value in fixture["bn_buffers_after_forward"].items():
+        if key.endswith("num_batches_tracked"):
+            assert int(state[key]) == int(value), key
+        else:
+            assert torch.allclose(state[key], value, rtol=1e-3, atol=1e-4), key
+
+
+@pytest.mark.slow
+def test_cvp_train_fixture() -> None:
+    _run_train_fixture("cvp_mvsnet_train")
+
+
+@pytest.mark.slow
+def test_mscvp_train_fixture() -> None:
+    _run_train_fixture("mscvp_mvsnet_train")
+
+
+def test_state_dict_round_trip_and_module_prefix() -> None:
+    fixture = _fixture("cvp_mvsnet_test")
+    model = _model(fixture)
+    official = model.official_state_dict()
+    weights = torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+    assert list(official) == list(weights) or set(official) == set(weights)
+    for key, value in weights.items():
+        assert torch.equal(official[key], value), key
+    other = OfficialModel("cvp_mvsnet", 2, 3, "test")
+    other.load_state_dict({f"module.{k}": v for k, v in weights.items()})
+    assert all(torch.equal(a, b) for a, b in zip(other.state_dict().values(), model.state_dict().values()))
+
+
+def test_strict_loading_lists_missing_and_unexpected_keys() -> None:
+    model = OfficialModel("mscvp_mvsnet", 2, 3, "test")
+    state = model.official_state_dict()
+    state.pop("gamma_s2")
+    state["bogus.weight"] = torch.zeros(1)
+    with pytest.raises(
+        RuntimeError, match=r"missing keys \['gamma_s2'\].*unexpected keys \['bogus.weight'\]"
+    ):
+        model.load_state_dict(state)
+
+
+def test_unknown_variant_and_mode() -> None:
+    with pytest.raises(ValueError, match="unknown official variant 'mvsnet'"):
+        OfficialModel("mvsnet", 2, 3, "test")
+    with pytest.raises(ValueError, match="'eval'"):
+        OfficialModel("cvp_mvsnet", 2, 3, "eval")
+
+
+def test_convert_cli_writes_lightning_checkpoint(tmp_path: Path) -> None:
+    model = OfficialModel("mscvp_mvsnet", 2, 3, "test")
+    with torch.no_grad():
+        for p in model.parameters():
+            p.normal_()
+    legacy = tmp_path / "model_000010.ckpt"
+    torch.save(
+        {
+            "epoch": 10,
+            "model": {f"module.{k}": v for k, v in model.official_state_dict().items()},
+            "optimizer": {},
+        },
+        legacy,
+    )
+    assert load_official_checkpoint(legacy)["epoch"] == 10
+    out = tmp_path / "converted" / "lit.ckpt"
+    assert compat_main(["convert", str(legacy), str(out), "--variant", "mscvp_mvsnet"]) == 0
+    ckpt = torch.load(out, weights_only=True)
+    for key in ("state_dict", "epoch", "global_step", "pytorch-lightning_version"):
+        assert key in ckpt
+    assert ckpt["epoch"] == 10
+    assert all(k.startswith("net.") for k in ckpt["state_dict"])
+    for key, value in model.net.state_dict().items():
+        assert torch.equal(ckpt["state_dict"][f"net.{key}"], value), key
+    assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_convert_rejects_bad_input(tmp_path: Path) -> None:
+    assert (
+        compat_main(
+            ["convert", str(tmp_path / "missing.ckpt"), str(tmp_path / "o.ckpt"), "--variant", "cvp_mvsnet"]
+        )
+        == 1
+    )
+    bad = tmp_path / "bad.ckpt"
+    torch.save({"epoch": 1, "model": {"foo": torch.zeros(1)}, "optimizer": {}}, bad)
+    with pytest.raises(RuntimeError, match="unexpected keys"):
+        convert_official_checkpoint(bad, tmp_path / "o.ckpt", "cvp_mvsnet")
+    assert not (tmp_path / "o.ckpt").exists()
