@@ -52,7 +52,7 @@ from .render import (
     pair_scores,
     render_view,
 )
-from .scene import BACKDROP, Scene, random_scene, sample_surfaces
+from .scene import BACKDROP, Scene, matmul, random_scene, sample_surfaces
 
 GENERATOR_VERSION = 1
 TEST_LIGHT = 3
@@ -201,10 +201,10 @@ def visible_points(
     depth) by at least ``min_views`` cameras."""
     count = np.zeros(points.shape[0], dtype=np.int64)
     for camera, rendered in zip(cameras, views, strict=True):
-        cam_pts = points @ camera.extrinsic[:3, :3].T + camera.extrinsic[:3, 3]
+        cam_pts = matmul(points, camera.extrinsic[:3, :3].T) + camera.extrinsic[:3, 3]
         z = cam_pts[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            uv = cam_pts @ camera.intrinsic.T
+            uv = matmul(cam_pts, camera.intrinsic.T)
             u = np.rint(uv[:, 0] / uv[:, 2]).astype(np.int64, copy=False)
             v = np.rint(uv[:, 1] / uv[:, 2]).astype(np.int64, copy=False)
         inside = (z > 0) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Scene, cast_rays
+from .scene import Scene, cast_rays, matmul
 from .texture import surface_albedo
 
 CAMERA_DISTANCE_MM = 650.0
@@ -116,9 +116,9 @@ def pixel_rays(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
     the depth)."""
     v, u = np.mgrid[0 : camera.height, 0 : camera.width].astype(np.float64)
     pix = np.stack([u.ravel(), v.ravel(), np.ones(u.size)], axis=1)
-    cam_dirs = pix @ np.linalg.inv(camera.intrinsic).T
+    cam_dirs = matmul(pix, np.linalg.inv(camera.intrinsic).T)
     rot = camera.extrinsic[:3, :3]
-    return camera.centre, cam_dirs @ rot  # rows: R^T d
+    return camera.centre, matmul(cam_dirs, rot)  # rows: R^T d
 
 
 def render_view(scene: Scene, camera: Camera, lights: np.ndarray) -> RenderedView:
@@ -131,7 +131,7 @@ def render_view(scene: Scene, camera: Camera, lights: np.ndarray) -> RenderedVie
             continue
         sel = hits.surface == sid
         albedo[sel] = surface_albedo(hits.points[sel], scene.texture_seeds[sid])
-    lambert = np.clip(hits.normals @ lights.T, 0.0, None)  # [N, L]
+    lambert = np.clip(matmul(hits.normals, lights.T), 0.0, None)  # [N, L]
     intensity = 0.85 + 0.3 * np.linspace(0.0, 1.0, lights.shape[0])[None, :]
     shade = (0.4 + 0.8 * lambert) * intensity
     images = np.clip(albedo[None, :, :] * shade.T[:, :, None], 0.0, 1.0)

@@ -48,6 +48,14 @@ class Scene:
         return 2 + len(self.primitives)
 
 
+def matmul(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``rows @ matrix`` for many rows and a tiny matrix or vector, without BLAS threads (which are slow
+    for such shapes on a busy machine)."""
+    if matrix.ndim == 1:
+        return np.einsum("ij,j->i", rows, matrix)
+    return np.einsum("ij,jk->ik", rows, matrix)
+
+
 def _rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
     """Rotation about y (yaw), then x (pitch), then z (roll); radians."""
     cy, sy, cp, sp, cr, sr = (
@@ -120,7 +128,7 @@ def _sphere_hit(
 ) -> np.ndarray:
     oc = origin - centre
     a = np.einsum("ij,ij->i", dirs, dirs)
-    b = 2.0 * dirs @ oc
+    b = 2.0 * matmul(dirs, oc)
     c = float(oc @ oc) - radius * radius
     disc = b * b - 4.0 * a * c
     root = np.sqrt(np.maximum(disc, 0.0))
@@ -131,7 +139,7 @@ def _sphere_hit(
 def _box_hit(origin: np.ndarray, dirs: np.ndarray, box: Box) -> tuple[np.ndarray, np.ndarray]:
     """Slab test in the box frame; returns (z [N], box-frame normal [N, 3] of the entry face)."""
     o = box.rotation.T @ (origin - box.centre)
-    d = dirs @ box.rotation  # rows: R^T d
+    d = matmul(dirs, box.rotation)  # rows: R^T d
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d
         t1 = (-box.half_size - o) * inv
@@ -147,7 +155,7 @@ def _box_hit(origin: np.ndarray, dirs: np.ndarray, box: Box) -> tuple[np.ndarray
     normal = np.zeros_like(d)
     rows = np.arange(d.shape[0])
     normal[rows, axis] = -np.sign(d[rows, axis])
-    return np.where(hit, entry, np.inf), normal @ box.rotation.T
+    return np.where(hit, entry, np.inf), matmul(normal, box.rotation.T)
 
 
 def cast_rays(scene: Scene, origin: np.ndarray, dirs: np.ndarray) -> RayHits:
@@ -213,5 +221,5 @@ def sample_surfaces(scene: Scene, spacing: float, ground_half_extent: float, see
                     m = int(area * density)
                     local = rng.uniform(-1.0, 1.0, size=(m, 3)) * h
                     local[:, axis] = sign * h[axis]
-                    chunks.append(local @ prim.rotation.T + prim.centre)
+                    chunks.append(matmul(local, prim.rotation.T) + prim.centre)
     return np.concatenate(chunks, axis=0)

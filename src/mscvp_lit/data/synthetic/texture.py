@@ -53,7 +53,7 @@ def surface_albedo(points: np.ndarray, seed: int) -> np.ndarray:
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
         period = rng.uniform(14.0, 30.0)
-        pattern = 0.5 + 0.5 * np.sin(2.0 * np.pi * (shifted @ direction) / period)
+        pattern = 0.5 + 0.5 * np.sin(2.0 * np.pi * np.einsum("ij,j->i", shifted, direction) / period)
     mix = np.clip(0.55 * pattern + 0.45 * noise, 0.0, 1.0)[:, None]
     colour = colour_a * (1.0 - mix) + colour_b * mix
     brightness = 0.95 + 1.2 * (noise - 0.5)
