@@ -1,0 +1,23 @@
+# Test-time outputs: PFM depth/confidence per view, PNG previews, depth-search-range figures (paper Fig. 3b),
+# fused point clouds per scan and their metrics (DTU ground truth where data.dtu_gt_root is set).
+test_writer:
+  _target_: mscvp_lit.callbacks.TestTimeWriter
+  output_dir: ${paths.output_dir}
+  dtu_gt_root: ${oc.select:data.dtu_gt_root,null}
+  # cvp: conf > 0.9, 0.5 px, 1 %, >= 3 views | mvsnet: 0.8, 1 px, 1 %, 3 | dynamic: D2HC-RMVSNet check
+  fusion: cvp
+  # e.g. {conf_threshold: 0.8, min_views: 2}
+  fusion_overrides: null
+  write_maps: true
+  write_previews: true
+  fuse_points: true
+  range_figures_per_scan: 1
+  range_row_fraction: 0.5
+  error_vmax: null
+  dtu_thin: 0.2
+  dtu_max_dist: 20.0
+  gt_max_points: 2000000
+  gt_max_dist: null
+  seed: ${seed}
+  fusion_device: auto
+  export_gipuma: false

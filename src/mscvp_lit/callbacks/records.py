@@ -1,0 +1,103 @@
+"""Per-view test results, moved off the device as plain numpy so they can be buffered and gathered."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+from torch import Tensor
+
+from mscvp_lit.types import MVSBatch
+
+
+@dataclass
+class ViewRecord:
+    """One reference view's test output (CPU, numpy).
+
+    depth, confidence: [H,W] float32. image: [H,W,3] uint8 RGB at the depth's size.
+    intrinsic: [3,3] float64 at the depth's size. extrinsic: [4,4] float64 world-to-camera.
+    depth_gt: [H,W] float32 (0 where unknown) or None. levels: finest first, each ``depth``, ``hyp_min``,
+    ``hyp_max`` as [h,w] float32, kept only for the views that get a range figure.
+    """
+
+    scan: str
+    view: int
+    depth: np.ndarray
+    confidence: np.ndarray
+    image: np.ndarray
+    intrinsic: np.ndarray
+    extrinsic: np.ndarray
+    depth_min: float
+    depth_max: float
+    depth_gt: np.ndarray | None = None
+    levels: list[dict[str, np.ndarray]] | None = None
+
+
+def _numpy(tensor: Tensor, dtype: Any = np.float32) -> np.ndarray:
+    return tensor.detach().float().cpu().numpy().astype(dtype, copy=False)
+
+
+def records_from_batch(
+    outputs: dict[str, Any], batch: MVSBatch, keep_levels: set[tuple[str, int]] | None = None
+) -> list[ViewRecord]:
+    """Split a test batch and the ``test_step`` outputs into per-view records.
+
+    Args:
+        outputs: ``{"depth": [B,H,W], "confidence": [B,H,W], "levels": [{depth, hyp_min, hyp_max}]}``.
+        batch: the MVSBatch (reference view at index 0).
+        keep_levels: (scan, view) pairs whose per-level outputs are kept (None: none).
+    """
+    for key in ("depth", "confidence"):
+        if not isinstance(outputs, dict) or key not in outputs:
+            raise KeyError(f"test_step output lacks {key!r}; expected keys depth, confidence, levels")
+    depth = outputs["depth"]
+    confidence = outputs["confidence"]
+    if depth.ndim != 3 or confidence.shape != depth.shape:
+        raise ValueError(
+            f"test_step output: depth {tuple(depth.shape)} and confidence {tuple(confidence.shape)} must be [B,H,W]"
+        )
+    batch_size, height, width = depth.shape
+    records = []
+    for b in range(batch_size):
+        scan = str(batch["scan"][b])
+        view = int(batch["view_ids"][b, 0])
+        image = batch["images"][b, 0].detach().float().clamp(0, 1).mul(255).round().byte().permute(1, 2, 0)
+        image_np = image.cpu().numpy()
+        intrinsic = batch["intrinsics"][b, 0].detach().double().cpu().numpy().copy()
+        img_h, img_w = image_np.shape[:2]
+        if (img_h, img_w) != (height, width):
+            # bring image and K to the depth map's size (K rows 0-1 scale with the height ratio)
+            image_np = cv2.resize(image_np, (width, height), interpolation=cv2.INTER_AREA)
+            intrinsic[:2] *= height / img_h
+        depth_gt = None
+        if "depth" in batch:
+            gt = batch["depth"][b].detach().float()
+            if "mask" in batch:
+                gt = gt * batch["mask"][b].to(gt.dtype)
+            depth_gt = gt.cpu().numpy().astype(np.float32)
+            if depth_gt.shape != (height, width):
+                depth_gt = cv2.resize(depth_gt, (width, height), interpolation=cv2.INTER_NEAREST)
+        levels = None
+        if keep_levels is not None and (scan, view) in keep_levels and "levels" in outputs:
+            levels = [
+                {k: _numpy(level[k][b]) for k in ("depth", "hyp_min", "hyp_max")}
+                for level in outputs["levels"]
+            ]
+        records.append(
+            ViewRecord(
+                scan=scan,
+                view=view,
+                depth=_numpy(depth[b]),
+                confidence=_numpy(confidence[b]),
+                image=np.ascontiguousarray(image_np),
+                intrinsic=intrinsic,
+                extrinsic=batch["extrinsics"][b, 0].detach().double().cpu().numpy().copy(),
+                depth_min=float(batch["depth_min"][b]),
+                depth_max=float(batch["depth_max"][b]),
+                depth_gt=depth_gt,
+                levels=levels,
+            )
+        )
+    return records

@@ -1,0 +1,253 @@
+"""TestTimeWriter driven by a real ``lightning.Trainer`` on CPU with a module that returns exact depth."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import pytest
+import scipy.io
+import torch
+import trimesh
+from lightning.pytorch.loggers import WandbLogger
+from torch.utils.data import DataLoader, Dataset
+
+from mscvp_lit.callbacks import TestTimeWriter
+from mscvp_lit.data.io import read_pfm
+from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
+from mscvp_lit.evaluation.gt_depth import backproject_depth
+from test_fusion import make_scene
+
+VIEW_IDS = [0, 3, 4, 7, 8, 9]  # not contiguous, like real DTU subsets
+NUM_SOURCES = 2
+
+
+def build_scans() -> dict[str, dict]:
+    return {"scan1": make_scene(step_deg=25.0), "scan2": make_scene(step_deg=20.0)}
+
+
+class SceneDataset(Dataset):
+    """Test samples of the analytic scenes: reference view plus its two best sources."""
+
+    def __init__(self, scenes: dict[str, dict]) -> None:
+        self.scenes = scenes
+        self.samples = [(scan, i) for scan in scenes for i in range(len(VIEW_IDS))]
+
+    @property
+    def scans(self) -> list[str]:
+        return list(self.scenes)
+
+    def pairs(self, scan: str) -> dict[int, list[int]]:
+        return {VIEW_IDS[i]: [VIEW_IDS[j] for j in srcs] for i, srcs in enumerate(self.scenes[scan]["pairs"])}
+
+    def reference_views(self, scan: str) -> list[int]:
+        return [VIEW_IDS[i] for s, i in self.samples if s == scan]
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        scan, ref = self.samples[index]
+        scene = self.scenes[scan]
+        views = [ref, *scene["pairs"][ref][:NUM_SOURCES]]
+        depth = torch.from_numpy(scene["depths"][ref])
+        return {
+            "images": torch.from_numpy(scene["images"][views]).permute(0, 3, 1, 2).float() / 255,
+            "intrinsics": torch.from_numpy(scene["intrinsics"][views]).float(),
+            "extrinsics": torch.from_numpy(scene["extrinsics"][views]).float(),
+            "depth_min": torch.tensor(4.0, dtype=torch.float64),
+            "depth_max": torch.tensor(12.0, dtype=torch.float64),
+            "depth": depth,
+            "mask": depth > 0,
+            "scan": scan,
+            "view_ids": torch.tensor([VIEW_IDS[v] for v in views]),
+        }
+
+
+class SceneData(L.LightningDataModule):
+    def __init__(self, scenes: dict[str, dict], batch_size: int = 4) -> None:
+        super().__init__()
+        self.test_dataset = SceneDataset(scenes)
+        self.batch_size = batch_size
+
+    def test_dataloader(self) -> DataLoader:
+        return DataLoader(self.test_dataset, batch_size=self.batch_size, shuffle=False)
+
+
+class ExactDepthModule(L.LightningModule):
+    """Returns the ground truth as its prediction, with a two-level pyramid of search ranges."""
+
+    def test_step(self, batch: dict[str, Any], batch_idx: int) -> dict[str, Any]:
+        depth = batch["depth"]
+        coarse = depth[:, ::2, ::2]
+        return {
+            "depth": depth,
+            "confidence": torch.ones_like(depth),
+            "levels": [
+                {"depth": depth, "hyp_min": depth - 0.1, "hyp_max": depth + 0.1},
+                {"depth": coarse, "hyp_min": coarse - 1.0, "hyp_max": coarse + 1.0},
+            ],
+        }
+
+
+class FusionProbe(L.Callback):
+    """Records which clouds exist after every batch (runs after the writer)."""
+
+    def __init__(self, output_dir: Path) -> None:
+        self.output_dir = output_dir
+        self.seen: list[tuple[set[str], set[str]]] = []
+
+    def on_test_batch_end(self, trainer, pl_module, outputs, batch, batch_idx, dataloader_idx=0) -> None:
+        clouds = {p.stem for p in (self.output_dir / "points").glob("*.ply")}
+        self.seen.append(({str(s) for s in batch["scan"]}, clouds))
+
+
+class RecordingWandb(WandbLogger):
+    """A disabled wandb logger that remembers the images it is asked to log."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(mode="disabled", **kwargs)
+        self.images: list[tuple[str, int]] = []
+
+    def log_image(self, key: str, images: list[Any], step: int | None = None, **kwargs: Any) -> None:
+        self.images.append((key, len(images)))
+
+
+@pytest.fixture(autouse=True)
+def single_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def run_test(
+    tmp_path: Path,
+    scenes: dict[str, dict],
+    loggers: list | bool = False,
+    batch_size: int = 3,
+    **writer_args: Any,
+):
+    out = tmp_path / "run"
+    writer = TestTimeWriter(output_dir=str(out), fusion_overrides={"min_views": 2}, **writer_args)
+    probe = FusionProbe(out)
+    trainer = L.Trainer(
+        accelerator="cpu",
+        devices=1,
+        logger=loggers,
+        callbacks=[writer, probe],
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=str(tmp_path),
+    )
+    trainer.test(ExactDepthModule(), datamodule=SceneData(scenes, batch_size))
+    return out, trainer, writer, probe
+
+
+def write_dtu_gt(root: Path, scan: int, scene: dict) -> None:
+    stl = np.concatenate(
+        [
+            backproject_depth(d, k, e)
+            for d, k, e in zip(scene["depths"], scene["intrinsics"], scene["extrinsics"])
+        ]
+    )
+    paths = dtu_gt_paths(root, scan)
+    for path in paths.values():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    trimesh.PointCloud(stl).export(paths["stl"])
+    grid = np.ones((40, 40, 40), np.uint8)
+    scipy.io.savemat(
+        paths["obs_mask"], {"ObsMask": grid, "BB": np.array([[-4.0] * 3, [4.0] * 3]), "Res": 0.2}
+    )
+    scipy.io.savemat(paths["plane"], {"P": np.array([[0.0], [0.0], [1.0], [1.5]])})
+
+
+def test_writes_every_file_for_a_two_scan_test_set(tmp_path: Path) -> None:
+    scenes = build_scans()
+    wandb = RecordingWandb(save_dir=str(tmp_path))
+    out, trainer, _writer, probe = run_test(tmp_path, scenes, loggers=[wandb])
+    for scan in scenes:
+        for i, view in enumerate(VIEW_IDS):
+            name = f"{view:08d}"
+            depth = read_pfm(out / "depth" / scan / f"{name}.pfm")
+            np.testing.assert_array_equal(depth, scenes[scan]["depths"][i])
+            np.testing.assert_array_equal(read_pfm(out / "confidence" / scan / f"{name}.pfm"), 1.0)
+            for kind in ("depth", "confidence", "error"):
+                assert (out / "previews" / scan / f"{name}_{kind}.png").is_file()
+        figures = sorted(p.name for p in (out / "figures").glob(f"{scan}_*_range.png"))
+        assert figures == [f"{scan}_{VIEW_IDS[0]:08d}_range.png"]
+        cloud = trimesh.load(out / "points" / f"{scan}.ply")
+        assert len(cloud.vertices) > 1000
+    assert wandb.images == [("test/depth_range", 1), ("test/depth_range", 1)]
+    # scan1 was fused as soon as its last view arrived, before scan2 finished (batches of 3 views)
+    first_with_scan2_only = next(clouds for scans, clouds in probe.seen if scans == {"scan2"})
+    assert first_with_scan2_only == {"scan1"}
+    # no DTU ground truth: the clouds are compared with the back-projected GT depth
+    metrics = trainer.callback_metrics
+    for key in (
+        "test/gt_acc",
+        "test/gt_comp",
+        "test/gt_overall",
+        "test/scan1/gt_overall",
+        "test/scan2/gt_acc",
+    ):
+        assert key in metrics
+    spacing = scenes["scan1"]["spacing"]
+    assert float(metrics["test/gt_acc"]) < 0.2 * spacing
+    assert float(metrics["test/gt_comp"]) < spacing
+    assert "test/acc" not in metrics
+    content = json.loads((out / "pointcloud_metrics.json").read_text())
+    assert set(content["scans"]) == {"scan1", "scan2"}
+    assert content["mean"]["gt_acc"] == pytest.approx(float(metrics["test/gt_acc"]))
+    assert content["fusion"]["preset"] == "cvp" and content["fusion"]["min_views"] == 2
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_dtu_ground_truth_gives_acc_comp_overall(tmp_path: Path) -> None:
+    scenes = build_scans()
+    gt_root = tmp_path / "dtu_gt"
+    for scan, scene in scenes.items():
+        write_dtu_gt(gt_root, int(scan.removeprefix("scan")), scene)
+    out, trainer, _writer, _ = run_test(
+        tmp_path, scenes, dtu_gt_root=str(gt_root), write_previews=False, batch_size=4
+    )
+    metrics = trainer.callback_metrics
+    per_scan = [float(metrics[f"test/{scan}/overall"]) for scan in scenes]
+    assert float(metrics["test/overall"]) == pytest.approx(np.mean(per_scan), rel=1e-6)
+    assert float(metrics["test/acc"]) < 0.2 * scenes["scan1"]["spacing"]
+    assert "test/gt_acc" not in metrics
+    content = json.loads((out / "pointcloud_metrics.json").read_text())
+    assert content["scans"]["scan1"]["num_acc"] > 0
+    assert content["mean"]["overall"] == pytest.approx(float(metrics["test/overall"]))
+    assert not (out / "previews").exists()
+
+
+def test_missing_dtu_ground_truth_fails_before_testing(tmp_path: Path) -> None:
+    scenes = build_scans()
+    gt_root = tmp_path / "dtu_gt"
+    write_dtu_gt(gt_root, 1, scenes["scan1"])
+    with pytest.raises(FileNotFoundError, match=r"scan2.*stl002_total\.ply"):
+        run_test(tmp_path, scenes, dtu_gt_root=str(gt_root))
+    assert not (tmp_path / "run" / "depth").exists()
+
+
+def test_bad_fusion_overrides_are_rejected(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="unknown fusion_overrides"):
+        TestTimeWriter(output_dir=str(tmp_path), fusion_overrides={"reproj": 1.0})
+    with pytest.raises(ValueError, match="unknown fusion preset"):
+        TestTimeWriter(output_dir=str(tmp_path), fusion="colmap")
+
+
+def test_config_instantiates_the_writer(tmp_path: Path) -> None:
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_writer.yaml")
+    root = OmegaConf.create({"paths": {"output_dir": str(tmp_path)}, "data": {}, "seed": 3, "cb": config})
+    writer = instantiate(root.cb.test_writer)
+    assert isinstance(writer, TestTimeWriter)
+    assert writer.output_dir == tmp_path and writer.dtu_gt_root is None and writer.seed == 3
+    assert writer.thresholds.conf_threshold == 0.9
