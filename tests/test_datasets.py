@@ -60,7 +60,7 @@ def _check_batch(
     assert set(batch) == (BATCH_KEYS if with_depth else BATCH_KEYS - {"depth", "mask"})
     assert batch["images"].shape == (batch_size, views, 3, height, width)
     assert batch["images"].dtype == torch.float32
-    assert 0.0 <= float(batch["images"].min()) and float(batch["images"].max()) <= 1.0
+    assert float(batch["images"].min()) >= 0.0 and float(batch["images"].max()) <= 1.0
     assert (
         batch["intrinsics"].shape == (batch_size, views, 3, 3) and batch["intrinsics"].dtype == torch.float32
     )
@@ -107,7 +107,7 @@ def test_views_follow_pair_order_and_test_api(cache: Path) -> None:
         assert item["view_ids"].tolist() == [ref, *test.pairs("scan4")[ref][:4]]
         cam = read_cam_file(dm.data_dir / "dtu_test" / "Cameras" / f"{ref:08d}_cam.txt")
         np.testing.assert_allclose(item["extrinsics"][0].numpy(), cam.extrinsic, rtol=1e-6, atol=1e-4)
-        k, ext = test.camera("scan4", ref)
+        k, _ext = test.camera("scan4", ref)
         np.testing.assert_allclose(k, cam.intrinsic)
     with pytest.raises(KeyError, match="unknown scan"):
         test.pairs("scan99")
@@ -269,7 +269,7 @@ def test_dtu_standard_split() -> None:
     assert tuple(cfg.test_scans) == DTU_TEST_SCANS
     dm = DTUDataModule()
     assert dm.scans["test"][9] == "scan24"
-    with pytest.raises(ValueError, match="data.root is not set"):
+    with pytest.raises(ValueError, match=r"data\.root is not set"):
         dm.setup("test")
 
 
@@ -282,7 +282,7 @@ REQUIRED_KEYS = {
 @pytest.mark.parametrize("name", ["synthetic", "dtu", "blendedmvs", "mvsnet_folder"])
 def test_configs_instantiate(name: str, tmp_path: Path) -> None:
     data = OmegaConf.load(CONF / f"{name}.yaml")
-    assert REQUIRED_KEYS <= set(data.keys())
+    assert set(data.keys()) >= REQUIRED_KEYS
     assert data.train_views == 3 and data.test_views == 5 and data.on_bad_sample == "error"
     cfg = OmegaConf.create({"paths": {"cache_dir": str(tmp_path)}, "data": data})
     dm = instantiate(cfg.data)

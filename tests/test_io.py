@@ -84,7 +84,7 @@ def test_pfm_errors_name_the_file(tmp_path: Path) -> None:
     bad.write_bytes(b"Pf\n2 x\n-1.0\n" + bytes(16))
     with pytest.raises(DataFormatError, match=r"bad\.pfm:2: bad PFM size"):
         read_pfm(bad)
-    with pytest.raises(DataFormatError, match="missing.pfm: cannot read"):
+    with pytest.raises(DataFormatError, match=r"missing\.pfm: cannot read"):
         read_pfm(tmp_path / "missing.pfm")
 
 

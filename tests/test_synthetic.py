@@ -65,7 +65,7 @@ def test_generation_is_deterministic(small: Path, tmp_path: Path) -> None:
 
 
 def test_dtu_like_cameras_and_depth(small: Path) -> None:
-    cam, image, depth = _view(small, 0)
+    cam, _image, depth = _view(small, 0)
     assert cam.depth_range() == (425.0, 1065.0)
     for view in range(10):
         depth = _view(small, view)[2]
