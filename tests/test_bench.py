@@ -61,6 +61,7 @@ def test_default_selection_has_every_required_record_and_no_selftest() -> None:
     # self-tests run only when asked for by name
     assert select_records("64x48") == []
     assert {r.name for r in select_records("selftest_dtu")} == {"selftest_dtu_eval"}
+    assert {r.name for r in select_records("dtu_eval,fusion_1600")} == {"dtu_eval", "fusion_1600x1184"}
     assert len({r.name for r in RECORDS}) == len(RECORDS)
 
 

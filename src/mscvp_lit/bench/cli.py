@@ -28,7 +28,9 @@ from mscvp_lit.bench.report import format_table, validate_record, write_records
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m mscvp_lit.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("bench/results.json"), help="results JSON file")
-    parser.add_argument("--only", default=None, help="run the records whose name contains this text")
+    parser.add_argument(
+        "--only", default=None, help="run the records whose name contains this text (several: a,b)"
+    )
     parser.add_argument("--repeat", type=int, default=1, help="timed runs per record (after one warm-up)")
     parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu")
     parser.add_argument("--threads", type=int, default=None, help="torch.set_num_threads (default: torch's)")

@@ -21,19 +21,20 @@ class LoaderSpec:
     height: int
     width: int
     workers: int
-    batch_size: int = 1
     batches: int = 24
     data_config: str = "synthetic"
 
 
 def loader_overrides(spec: LoaderSpec) -> list[str]:
-    """Overrides of the app config that select the data config, its image size and its workers."""
+    """Overrides of the app config: the data config, its workers and the training resize.
+
+    As in DTU training (CVP-MVSNet's 160x128 set, MSCVP-MVSNet's 320x256), the generated images are
+    upsampled to ``height x width`` (nearest) with K scaled; the batch size stays the config's.
+    """
     return [
         f"data={spec.data_config}",
         f"data.num_workers={spec.workers}",
-        f"data.batch_size={spec.batch_size}",
-        f"data.height={spec.height}",
-        f"data.width={spec.width}",
+        f"data.train_resize=[{spec.height},{spec.width}]",
     ]
 
 
@@ -74,6 +75,7 @@ def run_loader(spec: LoaderSpec, options: RunOptions) -> dict[str, Any]:
         "views": int(first["images"].shape[1]),
         "workers": spec.workers,
         "samples": samples,
+        "batch_size": int(first["images"].shape[0]),
         "first_batch_seconds": startup,
         "throughput": samples / seconds,
         "throughput_unit": "samples/s",

@@ -88,8 +88,10 @@ def find_record(name: str) -> Record:
 def select_records(only: str | None) -> list[Record]:
     """The records to run: all regular ones, or those whose name contains ``only``.
 
-    ``selftest_`` records are selected only when ``only`` itself contains "selftest".
+    ``only`` may list several comma-separated texts (a record matching any of them is selected).
+    ``selftest_`` records are selected only by a text that itself contains "selftest".
     """
     if only is None:
         return [r for r in RECORDS if not r.selftest]
-    return [r for r in RECORDS if only in r.name and (not r.selftest or "selftest" in only)]
+    texts = [t for t in only.split(",") if t]
+    return [r for r in RECORDS if any(t in r.name and (not r.selftest or "selftest" in t) for t in texts)]

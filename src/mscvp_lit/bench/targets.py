@@ -7,14 +7,14 @@ from dataclasses import dataclass
 
 from torch import Tensor, nn
 
-from mscvp_lit.bench.network import available_net_configs, build_net, find_feature_extractor
+from mscvp_lit.bench.network import build_net, find_feature_extractor
 from mscvp_lit.types import MVSBatch
 
 # mode -> model/net config option: "default" is the paper's final model the app trains by default,
 # "cvp" the CVP-MVSNet re-implementation in default (corrected) mode
 NET_CONFIGS = {"default": "mscvp", "cvp": "cvp"}
-# the official-equivalent CVP-MVSNet (faithful mode), the reference the official timings compare with
-FAITHFUL_NET_CONFIG = "cvp_official"
+# the official-equivalent CVP-MVSNet (faithful mode), the network the official timings compare with
+FAITHFUL_VARIANT = "cvp_mvsnet"
 
 
 @dataclass
@@ -42,15 +42,38 @@ def _pyramid_target(net: nn.Module, description: str) -> ForwardTarget:
     return ForwardTarget(net, depth, find_feature_extractor(net), description)
 
 
+def _official_target(views: int, levels: int) -> ForwardTarget:
+    """``compat.OfficialModel`` (the official ``network(args)`` interface) called with official arguments."""
+    from mscvp_lit.compat import OfficialModel
+
+    model = OfficialModel(FAITHFUL_VARIANT, nsrc=views - 1, nscale=levels, mode="test")
+
+    def depth(batch: MVSBatch, num_levels: int) -> Tensor:
+        if num_levels != levels:
+            raise ValueError(f"this official model was built for {levels} levels, asked for {num_levels}")
+        output = model(
+            batch["images"][:, 0],
+            batch["images"][:, 1:],
+            batch["intrinsics"][:, 0],
+            batch["intrinsics"][:, 1:],
+            batch["extrinsics"][:, 0],
+            batch["extrinsics"][:, 1:],
+            batch["depth_min"],
+            batch["depth_max"],
+        )
+        return output["depth_est_list"][0]
+
+    description = (
+        f"compat.OfficialModel({FAITHFUL_VARIANT!r}, nsrc={views - 1}, nscale={levels}, mode='test')"
+    )
+    return ForwardTarget(model, depth, find_feature_extractor(model), description)
+
+
 def build_target(mode: str, views: int, levels: int) -> ForwardTarget:
     """The network of ``mode`` ("default", "cvp" or "faithful") for ``views`` views and ``levels`` levels."""
     if mode in NET_CONFIGS:
         name = NET_CONFIGS[mode]
         return _pyramid_target(build_net(name), f"model/net={name}")
     if mode == "faithful":
-        if FAITHFUL_NET_CONFIG in available_net_configs():
-            return _pyramid_target(build_net(FAITHFUL_NET_CONFIG), f"model/net={FAITHFUL_NET_CONFIG}")
-        raise ValueError(
-            f"faithful mode needs conf/model/net/{FAITHFUL_NET_CONFIG}.yaml; available: {available_net_configs()}"
-        )
+        return _official_target(views, levels)
     raise ValueError(f"unknown forward mode {mode!r}; expected one of {[*NET_CONFIGS, 'faithful']}")
