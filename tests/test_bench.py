@@ -11,10 +11,11 @@ from pathlib import Path
 import pytest
 import torch
 
+from mscvp_lit.bench import cli
 from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_forward
 from mscvp_lit.bench.inputs import DTU_DEPTH_MAX, DTU_DEPTH_MIN, SCENE_DISTANCE, dtu_like_batch, project
 from mscvp_lit.bench.pointclouds import nearest_sources, plane_depths
-from mscvp_lit.bench.registry import RECORDS, select_records
+from mscvp_lit.bench.registry import RECORDS, Record, select_records
 from mscvp_lit.bench.report import RecordError, read_records, validate_record, write_records
 
 REQUIRED_NAMES = {
@@ -161,3 +162,30 @@ def test_cli_runs_a_record_in_a_subprocess_and_writes_a_valid_entry(tmp_path: Pa
     assert record["peak_mem_bytes"] > 0 and record["throughput_unit"] == "points/s"
     assert 0 < record["metrics"]["acc"] < 2 and 0 < record["metrics"]["comp"] < 2
     assert "selftest_dtu_eval" in completed.stdout
+
+
+def test_a_failed_record_is_written_with_its_error_and_the_exit_status_is_1(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "results.json"
+
+    def crash(record: Record, args: object) -> dict[str, object]:
+        return cli.failed_entry(record, RunOptions(), "worker exited with status -9: Killed")
+
+    monkeypatch.setattr(cli, "run_in_subprocess", crash)
+    assert cli.main(["--out", str(out), "--only", "selftest_dtu_eval,selftest_fusion"]) == 1
+    records = read_records(out)
+    assert [r["name"] for r in records] == ["selftest_fusion_64x48", "selftest_dtu_eval"]
+    assert all(r["status"] == "failed" and "Killed" in r["error"] and r["seconds"] is None for r in records)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the error raised without a CUDA device")
+def test_worker_reports_a_missing_cuda_device_as_a_failed_record(tmp_path: Path) -> None:
+    out = tmp_path / "record.json"
+    args = cli.build_parser().parse_args(
+        ["--worker", "selftest_dtu_eval", "--worker-out", str(out), "--device", "cuda"]
+    )
+    assert cli.worker_main(args) == 0
+    record = json.loads(out.read_text())
+    validate_record(record)
+    assert record["status"] == "failed" and "torch.cuda.is_available() is False" in record["error"]
