@@ -196,8 +196,8 @@ class MVSDataset(Dataset):
         pair_path = layout.pair_file(scan)
         try:
             pairs = read_pair_file(pair_path)
-        except DataFormatError as err:
-            self._problem(err, 0)
+        except DataFormatError as pair_error:
+            self._problem(pair_error, 0)
             return []
         self._pairs[scan] = {ref: [src for src, _ in sources] for ref, sources in pairs.items()}
         lines = pair_line_numbers(pair_path)
@@ -205,12 +205,12 @@ class MVSDataset(Dataset):
         need = self.num_views - 1
         for ref, sources in self._pairs[scan].items():
             if len(sources) < need:
-                err = DataFormatError(
+                too_few = DataFormatError(
                     pair_path,
                     f"scan {scan}: view {ref} has {len(sources)} source views, {need} needed",
                     lines[ref],
                 )
-                self._problem(err, len(layout.lights))
+                self._problem(too_few, len(layout.lights))
                 continue
             views = (ref, *sources[:need])
             bad_view = self._missing_view(scan, views, pair_path, lines[ref])
