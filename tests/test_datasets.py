@@ -289,7 +289,17 @@ def test_configs_instantiate(name: str, tmp_path: Path) -> None:
     assert dm.num_views == {"train": 3, "val": 3, "test": 5}
     assert dm.batch_sizes["train"] == data.batch_size
     if name == "synthetic":
-        assert dm.root == tmp_path / "synthetic" and dm.dtu_gt_root is not None
+        assert dm.root == tmp_path / "synthetic"
+        assert dm.dtu_gt_root == dm.data_dir / "dtu_gt"  # the config's interpolation names the same folder
+        for key, value in (
+            ("scene_seed", 5),
+            ("image_size", [64, 80]),
+            ("num_val_scenes", 2),
+            ("layout", "blendedmvs"),
+        ):
+            changed = OmegaConf.merge(cfg, {"data": {key: value}})
+            other = instantiate(changed.data)
+            assert other.dtu_gt_root == other.data_dir / "dtu_gt" != dm.dtu_gt_root
     if name == "dtu":
         assert dm.transforms["train"].resize == (256, 320) and dm.transforms["test"].crop == (1184, 1600)
 

@@ -199,6 +199,12 @@ def test_cache_is_reused_and_interrupted_generation_leaves_nothing(tmp_path: Pat
         raise KeyboardInterrupt
 
     generate_module = importlib.import_module("mscvp_lit.data.synthetic.generate")
+    with pytest.raises(ValueError, match="generated with other parameters"):
+        ensure_generated(
+            tmp_path,
+            SyntheticParams(num_scenes=1, num_views=3, num_lights=5, height=16, width=20),
+            first.name,
+        )
     monkeypatch.setattr(generate_module, "_generate_into", broken)
     other = SyntheticParams(num_scenes=2, num_views=3, num_lights=4, height=16, width=20)
     with pytest.raises(KeyboardInterrupt):

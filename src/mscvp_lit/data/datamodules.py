@@ -29,6 +29,7 @@ from .io import DTU_NUM_DEPTH_PLANES, read_scan_list
 from .layouts import BlendedMVSLayout, DTUTestLayout, DTUTrainLayout, Layout, MVSNetFolderLayout
 from .splits import DTU_TEST_SCANS, DTU_TRAIN_SCANS, DTU_VAL_SCANS, dtu_scan_name
 from .synthetic import SyntheticParams, ensure_generated, scan_name
+from .synthetic.generate import GENERATOR_VERSION
 from .transforms import ViewTransform
 
 SPLITS = ("train", "val", "test")
@@ -297,9 +298,28 @@ class MVSNetFolderDataModule(MVSDataModule):
         return layout, scans, "optional" if split == "test" else "required"
 
 
+def synthetic_folder_name(
+    num_train: int,
+    num_val: int,
+    num_test: int,
+    views: int,
+    lights: int,
+    height: int,
+    width: int,
+    seed: int,
+    layout: str,
+) -> str:
+    """The cache folder name of a synthetic data set: a readable key of every generation parameter.
+
+    ``conf/data/synthetic.yaml`` builds the same name by interpolation for ``dtu_gt_root``.
+    """
+    return f"g{GENERATOR_VERSION}_seed{seed}_{num_train}-{num_val}-{num_test}_{views}v{lights}l_{height}x{width}_{layout}"
+
+
 class SyntheticDataModule(MVSDataModule):
-    """Built-in synthetic scenes, generated on first use into ``root/<params hash>`` (``root`` is the
-    cache folder). Scans ``scan1 ..`` are split in order into train / val / test.
+    """Built-in synthetic scenes, generated on first use into ``root/<key of the parameters>`` (``root``
+    is the cache folder; see :func:`synthetic_folder_name`). Scans ``scan1 ..`` are split in order into
+    train / val / test. ``dtu_gt_root`` defaults to the generated DTU point-cloud ground truth.
 
     Args (beyond :class:`MVSDataModule`):
         num_train_scenes, num_val_scenes, num_test_scenes: scenes per split.
@@ -360,15 +380,26 @@ class SyntheticDataModule(MVSDataModule):
                 raise ValueError(
                     f"SyntheticDataModule: {split}_lights {list(lights)} outside 0..{num_lights - 1}"
                 )
-        self.data_dir = self.root / self.params.digest()
-        if self.dtu_gt_root is None and layout == "dtu":
+        self.folder_name = synthetic_folder_name(
+            num_train_scenes,
+            num_val_scenes,
+            num_test_scenes,
+            num_views,
+            num_lights,
+            height,
+            width,
+            scene_seed,
+            layout,
+        )
+        self.data_dir = self.root / self.folder_name
+        if self.dtu_gt_root is None:
             self.dtu_gt_root = self.data_dir / "dtu_gt"
 
     def prepare_data(self) -> None:
-        ensure_generated(self.root, self.params)  # type: ignore[arg-type]
+        ensure_generated(self.root, self.params, self.folder_name)  # type: ignore[arg-type]
 
     def _source(self, split: str) -> tuple[Layout, list[str], DepthPolicy]:
-        ensure_generated(self.root, self.params)  # type: ignore[arg-type]
+        ensure_generated(self.root, self.params, self.folder_name)  # type: ignore[arg-type]
         if self.layout == "blendedmvs":
             return BlendedMVSLayout(self.data_dir / "blendedmvs"), self.scans[split], "required"
         if split == "test":

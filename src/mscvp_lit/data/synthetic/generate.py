@@ -7,7 +7,7 @@ Output of ``generate(out, ..., layouts=("dtu",))`` (scans ``scan1 .. scanN``, vi
     out/dtu_train/Rectified/scan{N}_train/rect_{v+1:03d}_{light}_r5000.png  (lights 0..L-1)
     out/dtu_train/Depths/scan{N}_train/depth_map_{v:04d}.pfm
     out/dtu_test/Cameras/..., Rectified/scan{N}/rect_{v+1:03d}_3_r5000.png, Depths/scan{N}/depth_map_{v:04d}.pfm
-    out/dtu_gt/Points/stl/stl{N:03d}_total.ply, ObsMask/ObsMask{N}_10.mat, ObsMask/Plane{N}.mat
+    out/dtu_gt/Points/stl/stl{N:03d}_total.ply, ObsMask/ObsMask{N}_10.mat, ObsMask/Plane{N}.mat  (any layout)
 
 and with ``"blendedmvs"``: ``out/blendedmvs/{scan}/blended_images/{v:08d}.jpg`` (+ ``_masked.jpg``),
 ``cams/{v:08d}_cam.txt`` (4-number depth line), ``cams/pair.txt``, ``rendered_depth_maps/{v:08d}.pfm``,
@@ -109,17 +109,26 @@ def generate(out: str | os.PathLike[str], params: SyntheticParams) -> Path:
     return out
 
 
-def ensure_generated(cache_root: str | os.PathLike[str], params: SyntheticParams) -> Path:
-    """The folder ``cache_root/<params hash>``, generating it first when it is not complete yet."""
-    target = Path(cache_root) / params.digest()
-    if (target / "params.json").is_file():
-        return target
-    try:
-        generate(target, params)
-    except (FileExistsError, OSError):
-        # another process finished the same generation first
-        if not (target / "params.json").is_file():
-            raise
+def ensure_generated(
+    cache_root: str | os.PathLike[str], params: SyntheticParams, name: str | None = None
+) -> Path:
+    """The folder ``cache_root/<name>`` (default name: the params hash), generating it first when it is
+    not complete yet. Raises ValueError when it holds scenes generated with other parameters."""
+    target = Path(cache_root) / (name or params.digest())
+    if not (target / "params.json").is_file():
+        try:
+            generate(target, params)
+        except (FileExistsError, OSError):
+            # another process finished the same generation first
+            if not (target / "params.json").is_file():
+                raise
+    stored = json.loads((target / "params.json").read_text())
+    expected = json.loads(json.dumps({"version": GENERATOR_VERSION, **asdict(params)}))
+    if any(stored.get(key) != value for key, value in expected.items()):
+        raise ValueError(
+            f"{target}: holds synthetic scenes generated with other parameters ({target / 'params.json'}); "
+            "delete the folder or choose another cache_dir"
+        )
     return target
 
 
@@ -136,7 +145,7 @@ def _generate_into(root: Path, params: SyntheticParams) -> None:
         views = [render_view(scene, cam, lights) for cam in cameras]
         if "dtu" in params.layouts:
             _write_dtu_scan(root, scan, views)
-            _write_dtu_ground_truth(root / "dtu_gt", index + 1, scene, cameras, views)
+        _write_dtu_ground_truth(root / "dtu_gt", index + 1, scene, cameras, views)
         if "blendedmvs" in params.layouts:
             _write_blendedmvs_scan(root / "blendedmvs" / scan, cameras, pairs, views)
     if "blendedmvs" in params.layouts:
