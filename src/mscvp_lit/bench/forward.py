@@ -62,43 +62,54 @@ def feature_stage(
     repeat: int,
     warmup: bool,
     channels_last: bool = False,
+    batched: bool = False,
 ) -> dict[str, Any]:
     """Time and count the feature extractor alone on the network's inputs: every view, every pyramid level.
 
-    Views are processed one at a time (the stage's memory stays that of one view). With
-    ``channels_last`` the images are NHWC in memory (pair it with an NHWC copy of ``feature``).
+    Views are processed one at a time (the stage's memory stays that of one view), or all at once with
+    ``batched``. With ``channels_last`` the images are NHWC in memory (pair it with an NHWC copy of
+    ``feature``). ``peak_mem_bytes`` is the peak while this stage ran.
     """
     images = batch["images"].flatten(0, 1)  # [B*V, 3, H, W]
     pyramid = image_pyramid(images, levels)
     if channels_last:
         pyramid = [level.contiguous(memory_format=torch.channels_last) for level in pyramid]
+    chunks = [[level] if batched else list(level.split(1)) for level in pyramid]
 
     def run() -> None:
         with torch.no_grad(), autocast_context(device, dtype):
-            for level in pyramid:
-                for view in range(level.shape[0]):
-                    feature(level[view : view + 1])
+            for level_chunks in chunks:
+                for chunk in level_chunks:
+                    feature(chunk)
 
+    start_memory_window(device)
     seconds, flops, _ = measure_runs(run, device, repeat, warmup)
+    peak, _kind = memory_window_peak(device)
     return {
         "seconds": _median(seconds),
         "flops": flops,
         "flops_per_s": flops_per_second(flops, _median(seconds)),
+        "peak_mem_bytes": peak,
+        "views_per_call": images.shape[0] if batched else 1,
     }
 
 
+# variant -> (dtype, channels_last, all views in one call)
 FEATURE_VARIANTS = {
-    "fp32_nchw": (torch.float32, False),
-    "fp32_channels_last": (torch.float32, True),
-    "bf16_autocast_nchw": (torch.bfloat16, False),
-    "bf16_autocast_channels_last": (torch.bfloat16, True),
+    "fp32_nchw": (torch.float32, False, False),
+    "fp32_nchw_batched": (torch.float32, False, True),
+    "fp32_channels_last": (torch.float32, True, False),
+    "bf16_autocast_nchw": (torch.bfloat16, False, False),
+    "bf16_autocast_channels_last": (torch.bfloat16, True, False),
 }
 
 
 def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
-    """The default network's feature extractor alone on ``spec``'s inputs, in fp32 / bf16, NCHW / NHWC.
+    """The default network's feature extractor alone on ``spec``'s inputs: fp32 / bf16 autocast, NCHW /
+    channels-last, one view per call or all views at once (as the network calls it).
 
-    ``seconds``, ``flops`` and ``flops_per_s`` are those of fp32 NCHW; ``variants`` holds all four.
+    ``seconds``, ``flops`` and ``flops_per_s`` are those of fp32 NCHW; ``variants`` holds every variant
+    with its own peak memory; ``peak_mem_bytes`` is the largest of them.
     """
     device = torch.device(options.device)
     torch.manual_seed(options.seed)
@@ -112,12 +123,13 @@ def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, An
     nhwc = copy.deepcopy(nchw).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     baseline = start_memory_window(device)
     variants = {}
-    for name, (dtype, channels_last) in FEATURE_VARIANTS.items():
+    for name, (dtype, channels_last, batched) in FEATURE_VARIANTS.items():
         module = nhwc if channels_last else nchw
         variants[name] = feature_stage(
-            module, batch, spec.levels, device, dtype, options.repeat, spec.warmup, channels_last
+            module, batch, spec.levels, device, dtype, options.repeat, spec.warmup, channels_last, batched
         )
-    peak, peak_kind = memory_window_peak(device)
+    peak = max(v["peak_mem_bytes"] for v in variants.values())
+    peak_kind = "cuda" if device.type == "cuda" else "rss"
     fp32 = variants["fp32_nchw"]
     return {
         "seconds": fp32["seconds"],
