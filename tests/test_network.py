@@ -1,0 +1,164 @@
+"""PyramidMVSNet: configs, any size / level count / batch / source count, validation, gradients."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+
+from mscvp_lit.geometry import pyramid_sizes
+from mscvp_lit.models.components import (
+    EpipolarHypotheses,
+    FeatureExtractor,
+    GroupCorrelationCost,
+    LongRangeRefineRegularizers,
+    UniformFullRange,
+    VarianceBasedRange,
+)
+from mscvp_lit.models.network import PyramidMVSNet
+from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+NETS = ["mscvp", "cvp", "cvp_official", "mscvp_official"]
+PLANS = ["cvp", "mscvp", "dhs1", "dhs1_dhs2", "dhs1_dhs3", "dhs1_dhs2_dhs3"]
+
+
+def _net(name: str = "mscvp", overrides: list[str] | None = None) -> PyramidMVSNet:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(f"model/net/{name}", overrides=overrides or [])
+    torch.manual_seed(0)
+    return instantiate(cfg.model.net)
+
+
+def _batch(
+    batch: int = 1, views: int = 3, height: int = 24, width: int = 32, dmin=(400.0,), span: float = 400.0
+):
+    gen = torch.Generator().manual_seed(1)
+    images = torch.rand(batch, views, 3, height, width, generator=gen)
+    k = torch.tensor([[1.2 * width, 0, width / 2], [0, 1.2 * width, height / 2], [0, 0, 1]])
+    intrinsics = k.expand(batch, views, 3, 3).clone()
+    extrinsics = torch.eye(4).expand(batch, views, 4, 4).clone()
+    for v in range(1, views):
+        extrinsics[:, v, 0, 3] = -15.0 * v
+        extrinsics[:, v, 1, 3] = 4.0 * v
+    depth_min = torch.tensor(list(dmin) * (batch // len(dmin)), dtype=torch.float64)
+    return images, intrinsics, extrinsics, depth_min, depth_min + span
+
+
+@pytest.mark.parametrize("name", NETS)
+def test_net_configs_instantiate_and_run(name: str) -> None:
+    net = _net(name).eval()
+    with torch.no_grad():
+        out = net(*_batch())
+    assert out["depth"].shape == out["confidence"].shape == (1, 24, 32)
+    assert [lv["depth"].shape[-2:] for lv in out["levels"]] == [(24, 32), (12, 16), (6, 8)]
+    assert out["levels"][-1]["strategy"] == "dhs1" and out["levels"][-1]["hypotheses"].shape == (1, 48, 6, 8)
+    assert torch.isfinite(out["depth"]).all()
+    conf = out["confidence"]
+    assert (conf >= 0).all() and (conf <= 1 + 1e-6).all()
+    if "mscvp" in name:
+        assert out["levels"][1]["strategy"] == "dhs2" and "auf_sigma" in out["levels"][1]
+    else:
+        assert "auf_confidence" not in out["levels"][1]
+
+
+@pytest.mark.parametrize("plan", PLANS)
+def test_plan_options_compose(plan: str) -> None:
+    net = _net("mscvp", [f"model/net/plan={plan}"])
+    assert len(net.plan) >= 2
+    assert net.plan.entry(0).strategy.num_hypotheses == 48
+
+
+def test_odd_sizes_and_six_levels() -> None:
+    net = _net("mscvp").eval()
+    images, k, e, dmin, dmax = _batch(height=67, width=99)
+    with torch.no_grad():
+        out = net(images, k, e, dmin, dmax, num_levels=6)
+    sizes = pyramid_sizes(67, 99, 6)
+    assert sizes[-1] == (2, 3)
+    assert [tuple(lv["depth"].shape[-2:]) for lv in out["levels"]] == sizes
+    assert [lv["strategy"] for lv in out["levels"]] == ["dhs3"] * 4 + ["dhs2", "dhs1"]
+    assert torch.isfinite(out["depth"]).all()
+
+
+def test_batch_of_two_with_different_depth_ranges() -> None:
+    net = _net("mscvp").eval()
+    images, k, e, dmin, dmax = _batch(batch=2, dmin=(400.0, 1500.0), span=300.0)
+    with torch.no_grad():
+        out = net(images, k, e, dmin, dmax)
+        single = net(images[1:], k[1:], e[1:], dmin[1:], dmax[1:])
+    coarse = out["levels"][-1]["hypotheses"]
+    assert coarse[0, 0, 0, 0].item() == 400.0 and coarse[0, -1, 0, 0].item() == 700.0
+    assert coarse[1, 0, 0, 0].item() == 1500.0 and coarse[1, -1, 0, 0].item() == 1800.0
+    band = out["levels"][1]["hypotheses"]
+    assert band[1].min() >= 1500.0 and band[1].max() <= 1800.0  # DHS2 default keeps the band valid
+    assert torch.allclose(out["depth"][1], single["depth"][0], atol=1e-3)
+
+
+def test_single_source_view() -> None:
+    net = _net("cvp").eval()
+    with torch.no_grad():
+        out = net(*_batch(views=2))
+    assert torch.isfinite(out["depth"]).all()
+    with pytest.raises(ValueError, match="at least one source view"):
+        net(*_batch(views=1))
+
+
+def test_gradients_reach_dhs2_and_auf_scalars() -> None:
+    net = _net("mscvp").train()
+    out = net(*_batch(height=16, width=20))
+    band = out["levels"][1]
+    loss = band["depth"].mean() + band["auf_sigma"].mean() + out["depth"].mean()
+    loss.backward()
+    dhs2 = net.plan.entry(1).strategy
+    for name, param in [
+        ("gamma", dhs2.gamma),
+        ("beta", dhs2.beta),
+        ("alpha_c", net.auf.alpha_c),
+        ("beta_c", net.auf.beta_c),
+    ]:
+        assert param.grad is not None and param.grad.abs().item() > 0, name
+
+
+def test_row_chunked_cost_volume_matches_full() -> None:
+    net = _net("mscvp").eval()
+    batch = _batch(height=16, width=20)
+    with torch.no_grad():
+        full = net(*batch)
+        net.max_warp_elements = 3000
+        chunked = net(*batch)
+    for a, b in zip(full["levels"], chunked["levels"]):
+        assert torch.allclose(a["depth"], b["depth"], atol=1e-4)
+
+
+def _plan(*entries: LevelPlan) -> HypothesisPlan:
+    return HypothesisPlan(list(entries))
+
+
+def _build(plan: HypothesisPlan, num_levels: int = 3) -> PyramidMVSNet:
+    return PyramidMVSNet(
+        feature=FeatureExtractor(),
+        cost_volume=GroupCorrelationCost(4),
+        unet=LongRangeRefineRegularizers,
+        plan=plan,
+        num_levels=num_levels,
+    )
+
+
+def test_constructor_validates_plan() -> None:
+    coarse = LevelPlan(UniformFullRange(48), unet="long_range")
+    refine = LevelPlan(EpipolarHypotheses(8), unet="refine")
+    with pytest.raises(ValueError, match="the plan has 3 levels but num_levels is 2"):
+        _build(_plan(coarse, LevelPlan(VarianceBasedRange(32), unet="long_range"), refine), num_levels=2)
+    with pytest.raises(ValueError, match="unknown UNet role 'middle'"):
+        LevelPlan(EpipolarHypotheses(8), unet="middle")
+    with pytest.raises(ValueError, match="num_hypotheses must be >= 2, got 1"):
+        UniformFullRange(1)
+    with pytest.raises(ValueError, match="num_levels must be >= 1, got 0"):
+        _build(_plan(coarse), num_levels=0)
+    net = _build(_plan(coarse, refine), num_levels=3)
+    with pytest.raises(ValueError, match="num_levels=1 is smaller than the plan's 2 levels"):
+        net(*_batch(), num_levels=1)
