@@ -22,7 +22,9 @@ from mscvp_lit.models.components import (
     image_pyramid,
     photometric_confidence,
 )
+from mscvp_lit.models.components import unet as unet_module
 from mscvp_lit.models.components.cost_volume import VarianceCost
+from mscvp_lit.models.components.features import extract_tiled
 from mscvp_lit.types import LevelOutput
 
 
@@ -263,3 +265,29 @@ def test_auf_head_shapes_and_sigma() -> None:
     assert torch.allclose(sigma, 5 * (1 * (1 - f) + 1))
     with pytest.raises(ValueError, match="expects 32 hypotheses, got 8"):
         head(torch.randn(1, 8, 4, 4))
+
+
+def test_tiled_feature_extraction_equals_direct_call() -> None:
+    net = FeatureExtractor()
+    images = torch.rand(2, 3, 23, 17)
+    with torch.no_grad():
+        direct = net(images)
+        tiled = extract_tiled(net, images, max_pixels=17 * 4)
+    assert torch.allclose(tiled, direct, atol=1e-5)
+
+
+def test_unet_inplace_inference_path_matches(monkeypatch: pytest.MonkeyPatch) -> None:
+    torch.manual_seed(0)
+    unet = CostRegularizationUNet(4)
+    for m in unet.modules():
+        if isinstance(m, torch.nn.BatchNorm3d):
+            m.running_mean.normal_(0, 0.1)
+            m.running_var.uniform_(0.5, 1.5)
+            m.weight.data.uniform_(0.8, 1.2)
+    unet.eval()
+    volume = torch.randn(1, 4, 8, 6, 10)
+    with torch.no_grad():
+        reference = unet(volume)
+        monkeypatch.setattr(unet_module, "INPLACE_INFERENCE_ELEMENTS", 1)
+        inplace = unet(volume)
+    assert torch.allclose(inplace, reference, atol=1e-4)

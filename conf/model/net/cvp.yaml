@@ -12,3 +12,5 @@ _target_: mscvp_lit.models.network.PyramidMVSNet
 num_levels: 3
 auf_stage: 1
 max_warp_elements: 67108864
+# without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
+max_feature_pixels: 2097152

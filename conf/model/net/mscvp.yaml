@@ -16,3 +16,5 @@ num_levels: 3
 auf_stage: 1
 # without gradients, warp in row chunks of at most this many elements (null: never chunk)
 max_warp_elements: 67108864
+# without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
+max_feature_pixels: 2097152

@@ -10,7 +10,7 @@ from torch import Tensor, nn
 from mscvp_lit.geometry.cameras import level_intrinsics, pyramid_sizes
 from mscvp_lit.models.components.auf import AUFHead
 from mscvp_lit.models.components.confidence import photometric_confidence
-from mscvp_lit.models.components.features import FeatureExtractor, image_pyramid
+from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
 from mscvp_lit.models.components.hypotheses import LevelContext
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.plan import HypothesisPlan
@@ -33,6 +33,8 @@ class PyramidMVSNet(nn.Module):
         auf_stage: plan stage with the AUF head (0 = coarsest).
         max_warp_elements: without gradients, warp the cost volume in row chunks so that one warped
             chunk holds at most this many elements (None: never chunk).
+        max_feature_pixels: without gradients, run the feature extractor on at most this many pixels
+            per call (one view, one band of rows at a time; None: all views at once).
     """
 
     def __init__(
@@ -46,6 +48,7 @@ class PyramidMVSNet(nn.Module):
         num_levels: int = 3,
         auf_stage: int = 1,
         max_warp_elements: int | None = 2**26,
+        max_feature_pixels: int | None = 2**21,
     ) -> None:
         super().__init__()
         if not isinstance(plan, HypothesisPlan):
@@ -72,6 +75,7 @@ class PyramidMVSNet(nn.Module):
         self.warping = warping if warping is not None else HomographyWarper()
         self.num_levels = num_levels
         self.max_warp_elements = max_warp_elements
+        self.max_feature_pixels = max_feature_pixels
 
     def _check_inputs(
         self, images: Tensor, intrinsics: Tensor, extrinsics: Tensor, depth_min: Tensor
@@ -145,8 +149,9 @@ class PyramidMVSNet(nn.Module):
         sizes = pyramid_sizes(height, width, num_levels)
         pyramid = image_pyramid(images.flatten(0, 1), num_levels)
         features: list[Tensor | None] = []
+        tile = None if torch.is_grad_enabled() else self.max_feature_pixels
         for level_images in pyramid:
-            feat = self.feature(level_images)
+            feat = extract_tiled(self.feature, level_images, tile)
             features.append(feat.view(batch, views, *feat.shape[1:]))
         del pyramid
 

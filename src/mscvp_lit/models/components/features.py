@@ -47,7 +47,38 @@ class FeatureExtractor(nn.Module):
             ]
         self.layers = nn.Sequential(*layers)
         self.out_channels = channels[-1]
+        # each 3x3 convolution widens the receptive field by one pixel on every side
+        self.receptive_radius = len(channels) - 1
 
     def forward(self, images: Tensor) -> Tensor:
         """[N, 3, h, w] -> [N, C, h, w]."""
         return self.layers(images)
+
+
+def extract_tiled(extractor: FeatureExtractor, images: Tensor, max_pixels: int | None) -> Tensor:
+    """``extractor(images)`` one image and one band of rows at a time, for inference on large images.
+
+    Bands overlap by the extractor's receptive radius, so the result equals the direct call (zero
+    padding applies only at the true image border). Used when no gradient is needed.
+
+    Args:
+        images: [N, 3, h, w]; max_pixels: pixels per call (None: one call for everything).
+    Returns:
+        [N, C, h, w].
+    """
+    count, _, height, width = images.shape
+    if max_pixels is None or count * height * width <= max_pixels:
+        return extractor(images)
+    rows = max(1, max_pixels // width)
+    halo = extractor.receptive_radius
+    out: Tensor | None = None
+    for index in range(count):
+        for start in range(0, height, rows):
+            stop = min(start + rows, height)
+            lo, hi = max(0, start - halo), min(height, stop + halo)
+            band = extractor(images[index : index + 1, :, lo:hi])
+            if out is None:
+                out = band.new_empty(count, band.shape[1], height, width)
+            out[index, :, start:stop] = band[0, :, start - lo : stop - lo]
+    assert out is not None
+    return out

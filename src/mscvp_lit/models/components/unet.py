@@ -4,10 +4,34 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
 UNET_ROLES = ("long_range", "refine")
+# volumes at least this large are normalised in place in inference (eval mode, no gradients)
+INPLACE_INFERENCE_ELEMENTS = 2**24
+
+
+def _bn_relu(bn: nn.BatchNorm3d, x: Tensor) -> Tensor:
+    """BatchNorm + ReLU; in place for large volumes at inference to halve the peak memory."""
+    if bn.training or torch.is_grad_enabled() or x.numel() < INPLACE_INFERENCE_ELEMENTS:
+        return F.relu(bn(x), inplace=True)
+    assert bn.running_mean is not None and bn.running_var is not None
+    scale = torch.rsqrt(bn.running_var + bn.eps)
+    shift = -bn.running_mean * scale
+    if bn.affine:
+        scale = scale * bn.weight
+        shift = shift * bn.weight + bn.bias
+    view = (1, -1, 1, 1, 1)
+    return x.mul_(scale.view(view)).add_(shift.view(view)).relu_()
+
+
+def _add_skip(skip: Tensor, x: Tensor) -> Tensor:
+    """skip + x, reusing x's memory when no gradient is needed."""
+    if torch.is_grad_enabled():
+        return skip + x
+    return x.add_(skip)
 
 
 class ConvBnReLU3d(nn.Module):
@@ -19,7 +43,7 @@ class ConvBnReLU3d(nn.Module):
         self.bn = nn.BatchNorm3d(c_out)
 
     def forward(self, x: Tensor) -> Tensor:
-        return F.relu(self.bn(self.conv(x)), inplace=True)
+        return _bn_relu(self.bn, self.conv(x))
 
 
 class DeconvBnReLU3d(nn.Module):
@@ -33,7 +57,7 @@ class DeconvBnReLU3d(nn.Module):
         self.bn = nn.BatchNorm3d(c_out)
 
     def forward(self, x: Tensor) -> Tensor:
-        return F.relu(self.bn(self.conv(x)), inplace=True)
+        return _bn_relu(self.bn, self.conv(x))
 
 
 class CostRegularizationUNet(nn.Module):
@@ -62,9 +86,9 @@ class CostRegularizationUNet(nn.Module):
         del volume
         skip1 = self.enc1(skip0)
         x = self.enc2(skip1)
-        x = skip1 + self.dec1(x)
+        x = _add_skip(skip1, self.dec1(x))
         del skip1
-        x = skip0 + self.dec0(x)
+        x = _add_skip(skip0, self.dec0(x))
         del skip0
         logits = self.head(x).squeeze(1)
         return logits[:, :depth, :height, :width]
