@@ -57,7 +57,17 @@ class MVSModule(L.LightningModule):
         unit: str = "mm",
     ) -> None:
         super().__init__()
-        self.save_hyperparameters(ignore=["net", "loss"], logger=False)
+        thresholds = tuple(float(t) for t in thresholds)
+        # plain types only, so that checkpoints load with torch.load(weights_only=True)
+        self.save_hyperparameters(
+            {
+                "test_num_levels": test_num_levels,
+                "stop_on_nonfinite": bool(stop_on_nonfinite),
+                "thresholds": list(thresholds),
+                "unit": str(unit),
+            },
+            logger=False,
+        )
         self.net = net
         self.loss_fn = loss
         self.optimizer_factory = optimizer
