@@ -212,7 +212,7 @@ def test_dtu_ground_truth_gives_acc_comp_overall(tmp_path: Path) -> None:
     for scan, scene in scenes.items():
         write_dtu_gt(gt_root, int(scan.removeprefix("scan")), scene)
     out, trainer, _writer, _ = run_test(
-        tmp_path, scenes, dtu_gt_root=str(gt_root), write_previews=False, batch_size=4
+        tmp_path, scenes, dtu_gt_root=str(gt_root), write_previews=False, batch_size=4, export_gipuma=True
     )
     metrics = trainer.callback_metrics
     per_scan = [float(metrics[f"test/{scan}/overall"]) for scan in scenes]
@@ -223,6 +223,7 @@ def test_dtu_ground_truth_gives_acc_comp_overall(tmp_path: Path) -> None:
     assert content["scans"]["scan1"]["num_acc"] > 0
     assert content["mean"]["overall"] == pytest.approx(float(metrics["test/overall"]))
     assert not (out / "previews").exists()
+    assert len(list((out / "gipuma" / "scan2" / "cams").glob("*.P"))) == len(VIEW_IDS)
 
 
 def test_missing_dtu_ground_truth_fails_before_testing(tmp_path: Path) -> None:
@@ -242,6 +243,7 @@ def test_bad_fusion_overrides_are_rejected(tmp_path: Path) -> None:
 
 
 def test_config_instantiates_the_writer(tmp_path: Path) -> None:
+    from hydra.errors import InstantiationException
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
@@ -249,5 +251,34 @@ def test_config_instantiates_the_writer(tmp_path: Path) -> None:
     root = OmegaConf.create({"paths": {"output_dir": str(tmp_path)}, "data": {}, "seed": 3, "cb": config})
     writer = instantiate(root.cb.test_writer)
     assert isinstance(writer, TestTimeWriter)
+    dynamic = instantiate(root.cb.test_writer, fusion="dynamic", fusion_overrides={"conf_threshold": 0.5})
+    assert dynamic.thresholds.min_views == tuple(range(2, 11)) and dynamic.thresholds.conf_threshold == 0.5
+    with pytest.raises(InstantiationException, match="differ in length"):
+        instantiate(root.cb.test_writer, fusion="dynamic", fusion_overrides={"min_views": [1, 2, 3]})
     assert writer.output_dir == tmp_path and writer.dtu_gt_root is None and writer.seed == 3
     assert writer.thresholds.conf_threshold == 0.9
+
+
+@pytest.mark.slow
+def test_two_processes_gather_to_rank_zero(tmp_path: Path) -> None:
+    """Under DDP each process sees half of the views; rank 0 still writes and fuses all of them."""
+    scenes = build_scans()
+    out = tmp_path / "run"
+    writer = TestTimeWriter(output_dir=str(out), fusion_overrides={"min_views": 2}, write_previews=False)
+    trainer = L.Trainer(
+        accelerator="cpu",
+        devices=2,
+        strategy="ddp_spawn",
+        logger=False,
+        callbacks=[writer],
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=str(tmp_path),
+    )
+    results = trainer.test(ExactDepthModule(), datamodule=SceneData(scenes, batch_size=2))
+    for scan in scenes:
+        assert sorted(p.stem for p in (out / "depth" / scan).glob("*.pfm")) == [f"{v:08d}" for v in VIEW_IDS]
+        assert (out / "points" / f"{scan}.ply").is_file()
+    content = json.loads((out / "pointcloud_metrics.json").read_text())
+    assert all(content["scans"][scan]["num_views"] == len(VIEW_IDS) for scan in scenes)
+    assert results[0]["test/gt_acc"] == pytest.approx(content["mean"]["gt_acc"])

@@ -78,7 +78,9 @@ def records_from_batch(
                 gt = gt * batch["mask"][b].to(gt.dtype)
             depth_gt = gt.cpu().numpy().astype(np.float32)
             if depth_gt.shape != (height, width):
-                depth_gt = cv2.resize(depth_gt, (width, height), interpolation=cv2.INTER_NEAREST)
+                depth_gt = np.asarray(
+                    cv2.resize(depth_gt, (width, height), interpolation=cv2.INTER_NEAREST), dtype=np.float32
+                )
         levels = None
         if keep_levels is not None and (scan, view) in keep_levels and "levels" in outputs:
             levels = [

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -103,7 +104,11 @@ class TestTimeWriter(L.Callback):
                 f"TestTimeWriter: unknown fusion_overrides {sorted(unknown)}; allowed {sorted(base)}"
             )
         merged = {**base, **dict(fusion_overrides or {})}
-        merged = {k: tuple(v) if isinstance(v, list | tuple) else v for k, v in merged.items()}
+        # lists (also OmegaConf ListConfig) become tuples of plain numbers
+        merged = {
+            k: tuple(v) if isinstance(v, Sequence) and not isinstance(v, str) else v
+            for k, v in merged.items()
+        }
         self.thresholds = FusionThresholds(**merged)  # type: ignore[arg-type]
         self.fusion_name = fusion
         self.write_maps = write_maps

@@ -156,13 +156,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    metrics = {
+    report: dict[str, Any] = {
         "scan": str(args.scan),
         "ply": args.ply,
         **metrics,
         "gt_files": {k: str(v) for k, v in dtu_gt_paths(args.dtu_gt, args.scan).items()},
     }
-    print(json.dumps(metrics, indent=2))
+    print(json.dumps(report, indent=2))
     return 0
 
 

@@ -23,6 +23,11 @@ class FusionThresholds:
     rel_depth: float | tuple[float, ...]
     min_views: int | tuple[int, ...]
 
+    def __post_init__(self) -> None:
+        from mscvp_lit.fusion.consistency import _as_rules
+
+        _as_rules(self.reproj_px, self.rel_depth, self.min_views)  # raises on inconsistent rules
+
     def as_kwargs(self) -> dict[str, object]:
         return asdict(self)
 
