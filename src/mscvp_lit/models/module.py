@@ -101,7 +101,8 @@ class MVSModule(L.LightningModule):
         batch_size = batch["images"].shape[0]
         for name, value in terms.items():
             key = "train/loss" if name == "total" else f"train/loss_{name}"
-            self.log(key, value.detach(), prog_bar=name == "total", batch_size=batch_size)
+            # averaged over processes, so a DDP run logs the loss of its global batch
+            self.log(key, value.detach(), prog_bar=name == "total", batch_size=batch_size, sync_dist=True)
         return total
 
     def on_train_epoch_start(self) -> None:
