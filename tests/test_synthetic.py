@@ -52,16 +52,17 @@ def test_layout_files(small: Path) -> None:
     assert not list(small.parent.glob("*.partial"))
 
 
-def test_generation_is_deterministic(small: Path, tmp_path: Path) -> None:
-    again = generate(tmp_path / "again", SMALL)
-    for rel in ("dtu_train/Rectified/scan2_train/rect_004_2_r5000.png", "dtu_train/Depths/scan1_train/depth_map_0003.pfm",
-                "dtu_train/Cameras/00000002_cam.txt", "dtu_gt/Points/stl/stl001_total.ply"):  # fmt: skip
-        assert (again / rel).read_bytes() == (small / rel).read_bytes(), rel
-    other = generate(
-        tmp_path / "other", SyntheticParams(**{**SMALL.__dict__, "seed": 4, "layouts": ("dtu",)})
-    )
-    rel = "dtu_train/Rectified/scan1_train/rect_001_3_r5000.png"
-    assert (other / rel).read_bytes() != (small / rel).read_bytes()
+def test_generation_is_deterministic(tmp_path: Path) -> None:
+    tiny = SyntheticParams(num_scenes=1, num_views=3, num_lights=4, height=24, width=32, seed=5)
+    first, again = generate(tmp_path / "first", tiny), generate(tmp_path / "again", tiny)
+    files = sorted(p.relative_to(first) for p in first.rglob("*") if p.is_file())
+    assert len(files) > 20
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    for rel in files:
+        assert (again / rel).read_bytes() == (first / rel).read_bytes(), rel
+    other = generate(tmp_path / "other", SyntheticParams(**{**tiny.__dict__, "seed": 6}))
+    rel = Path("dtu_train/Rectified/scan1_train/rect_001_3_r5000.png")
+    assert (other / rel).read_bytes() != (first / rel).read_bytes()
 
 
 def test_dtu_like_cameras_and_depth(small: Path) -> None:
