@@ -80,6 +80,7 @@ class OfficialModel(nn.Module):
         if keys and all(k.startswith("net.") for k in keys):
             return super().load_state_dict(state_dict, strict=strict, assign=assign)
         expected = list(self.net.state_dict())
+        renamed: dict[str, Any]
         if strict:
             renamed = official_to_project_state_dict(self.variant, state_dict, expected)
         else:

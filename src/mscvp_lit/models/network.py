@@ -10,8 +10,10 @@ from torch import Tensor, nn
 from mscvp_lit.geometry.cameras import level_intrinsics, pyramid_sizes
 from mscvp_lit.models.components.auf import AUFHead
 from mscvp_lit.models.components.confidence import photometric_confidence
+from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
 from mscvp_lit.models.components.hypotheses import LevelContext
+from mscvp_lit.models.components.unet import RegularizerPolicy
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.plan import HypothesisPlan
 from mscvp_lit.types import LevelOutput, NetworkOutput
@@ -40,8 +42,8 @@ class PyramidMVSNet(nn.Module):
     def __init__(
         self,
         feature: FeatureExtractor,
-        cost_volume: nn.Module,
-        unet: Callable[[int], nn.Module],
+        cost_volume: CostVolume,
+        unet: Callable[[int], RegularizerPolicy],
         plan: HypothesisPlan,
         auf: Callable[[int], AUFHead] | None = None,
         warping: HomographyWarper | None = None,
@@ -61,9 +63,9 @@ class PyramidMVSNet(nn.Module):
         self.cost_volume = cost_volume
         self.regularizers = unet(cost_volume.output_channels(feature.out_channels))
         self.plan = plan
-        for stage, entry in enumerate(plan.levels):
+        for stage in range(len(plan)):
             try:
-                self.regularizers.select(entry.unet_role)
+                self.regularizers.select(plan.entry(stage).unet_role)
             except ValueError as err:
                 raise ValueError(f"plan entry {stage}: {err}") from err
         self.auf_stage = auf_stage
@@ -177,11 +179,11 @@ class PyramidMVSNet(nn.Module):
             rot, trans = self.warping.projection(
                 k_level[:, 0], extrinsics[:, 0], k_level[:, 1:], extrinsics[:, 1:]
             )
-            feat = features[level]
-            assert feat is not None
-            cost = self._cost(feat[:, 0], feat[:, 1:], hypotheses, rot, trans)
+            level_features = features[level]
+            assert level_features is not None
             features[level] = None
-            del feat
+            cost = self._cost(level_features[:, 0], level_features[:, 1:], hypotheses, rot, trans)
+            del level_features
             logits = self.regularizers.select(entry.unet_role)(cost)
             del cost
             prob = torch.softmax(logits, dim=1)

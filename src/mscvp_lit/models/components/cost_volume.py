@@ -5,7 +5,14 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 
-class VarianceCost(nn.Module):
+class CostVolume(nn.Module):
+    """Aggregates ref [B, C, r, w] and warped sources [B, S, C, D, r, w] into [B, C', D, r, w]."""
+
+    def output_channels(self, feature_channels: int) -> int:
+        raise NotImplementedError
+
+
+class VarianceCost(CostVolume):
     """Feature variance across the reference and all source views (CVP-MVSNet), C channels out.
 
     ``ref_squared=False`` (default) is the true variance ``mean(f^2) - mean(f)^2``. ``ref_squared=True``
@@ -34,7 +41,7 @@ class VarianceCost(nn.Module):
         return (total_sq / count).sub_((total / count).square())
 
 
-class GroupCorrelationCost(nn.Module):
+class GroupCorrelationCost(CostVolume):
     """Group-wise correlation (GwcNet), averaged over the source views; the reference is not a term.
 
     ``c_g = (1/N) * sum_i mean_{c in g}(r_c * w_{i,c})`` for G groups of C/G channels.

@@ -101,7 +101,14 @@ def _default_factory(in_channels: int) -> nn.Module:
     return CostRegularizationUNet(in_channels)
 
 
-class SharedRegularizer(nn.Module):
+class RegularizerPolicy(nn.Module):
+    """Owns the UNets of a network and says which one regularises a plan entry's role."""
+
+    def select(self, role: str) -> nn.Module:
+        raise NotImplementedError
+
+
+class SharedRegularizer(RegularizerPolicy):
     """One UNet for every pyramid level (CVP-MVSNet)."""
 
     def __init__(self, in_channels: int, unet: UNetFactory | None = None) -> None:
@@ -115,7 +122,7 @@ class SharedRegularizer(nn.Module):
         return self.shared
 
 
-class LongRangeRefineRegularizers(nn.Module):
+class LongRangeRefineRegularizers(RegularizerPolicy):
     """MSCVP's "U^2Net": one UNet for the long-range levels, a second one for the refine levels."""
 
     def __init__(self, in_channels: int, unet: UNetFactory | None = None) -> None:
