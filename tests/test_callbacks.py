@@ -282,3 +282,13 @@ def test_two_processes_gather_to_rank_zero(tmp_path: Path) -> None:
     content = json.loads((out / "pointcloud_metrics.json").read_text())
     assert all(content["scans"][scan]["num_views"] == len(VIEW_IDS) for scan in scenes)
     assert results[0]["test/gt_acc"] == pytest.approx(content["mean"]["gt_acc"])
+
+
+def test_maps_only_mode_keeps_no_buffers(tmp_path: Path) -> None:
+    scenes = build_scans()
+    out, trainer, writer, _ = run_test(tmp_path, scenes, fuse_points=False, range_figures_per_scan=0)
+    assert len(list((out / "depth").rglob("*.pfm"))) == 2 * len(VIEW_IDS)
+    assert not (out / "points").exists() and not (out / "figures").exists()
+    assert not (out / "pointcloud_metrics.json").exists()
+    assert writer._buffers == {}
+    assert not any(key.startswith("test/") for key in trainer.callback_metrics)

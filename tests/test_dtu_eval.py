@@ -147,6 +147,15 @@ def test_max_dist_and_voxel_rounding_follow_matlab() -> None:
     # MATLAB round(x / Res + 1) rounds halves away from zero: half a voxel below BB_min is voxel 0
     tie = np.array([[-0.5, 0.2, 0.2], [-0.51, 0.2, 0.2]])
     assert in_observation_mask(tie, mask).tolist() == [True, False]
+    # the official search covers BB_min + 60 mm blocks: a point past the last block never counts,
+    # even inside the mask grid and close to a reference point
+    big = full_mask(0, 130)  # 3 blocks of 60 mm: x in [0, 180)
+    near = np.array([[179.0, 5.0, 5.0]])
+    beyond = np.array([[181.0, 5.0, 5.0]])
+    stl_far = np.array([[180.0, 5.0, 5.0]])
+    wide = ObservationMask(np.ones((200, 200, 200), bool), big.bb, 1.0)
+    assert evaluate(near, stl_far, wide, PLANE_BELOW, thin=0)["num_acc"] == 1
+    assert evaluate(beyond, stl_far, wide, PLANE_BELOW, thin=0)["num_acc"] == 0
 
 
 @pytest.mark.slow

@@ -128,7 +128,8 @@ class TestTimeWriter(L.Callback):
 
     # ----------------------------------------------------------------------------------- state
     def _reset(self) -> None:
-        self._buffers: dict[str, dict[int, ViewRecord]] = {}
+        self._buffers: dict[str, dict[int, ViewRecord]] = {}  # only while fusing
+        self._seen: dict[str, set[int]] = {}  # views written per scan
         self._expected: dict[str, set[int] | None] = {}
         self._figure_views: dict[str, set[int]] = {}
         self._finished: set[str] = set()
@@ -207,14 +208,14 @@ class TestTimeWriter(L.Callback):
             # scans without a view list: a figure for the first views that arrive
             for scan in scans:
                 if self._expected.get(scan) is None:
-                    seen = len(self._buffers.get(scan, {}))
+                    already = len(self._seen.get(scan, set()))
                     ids = [
                         int(v)
                         for v, s in zip(batch["view_ids"][:, 0].tolist(), batch["scan"])
                         if str(s) == scan
                     ]
                     limit = (
-                        len(ids) if self.range_figures_per_scan < 0 else self.range_figures_per_scan - seen
+                        len(ids) if self.range_figures_per_scan < 0 else self.range_figures_per_scan - already
                     )
                     keep.update((scan, v) for v in ids[: max(limit, 0)])
         records = records_from_batch(outputs, batch, keep_levels=keep)
@@ -222,24 +223,28 @@ class TestTimeWriter(L.Callback):
         if not trainer.is_global_zero:
             return
         for record in records:
-            buffer = self._buffers.setdefault(record.scan, {})
-            if record.view in buffer or record.scan in self._finished:
+            seen = self._seen.setdefault(record.scan, set())
+            if record.view in seen or record.scan in self._finished:
                 continue  # duplicated by a distributed sampler's padding
             self._write_view(trainer, record)
-            record.levels = None
-            buffer[record.view] = record
+            seen.add(record.view)
+            if self.fuse_points:
+                record.levels = None
+                if self._uses_dtu_gt(record.scan):
+                    record.depth_gt = None  # the reference cloud comes from the DTU ground truth
+                self._buffers.setdefault(record.scan, {})[record.view] = record
         for scan in sorted({r.scan for r in records}):
             expected = self._expected.get(scan)
-            if expected is not None and scan not in self._finished and expected <= set(self._buffers[scan]):
+            if expected is not None and scan not in self._finished and expected <= self._seen[scan]:
                 self._finish_scan(trainer, pl_module, scan)
 
     def on_test_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         summary: dict[str, float] = {}
         if trainer.is_global_zero:
-            for scan in sorted(set(self._buffers) - self._finished):
+            for scan in sorted(set(self._seen) - self._finished):
                 expected = self._expected.get(scan)
                 if expected is not None:
-                    missing = sorted(expected - set(self._buffers[scan]))
+                    missing = sorted(expected - self._seen[scan])
                     if missing:
                         warnings.warn(
                             f"{scan}: fusing without views {missing} (not in the test output)", stacklevel=2

@@ -9,10 +9,11 @@ PointCompareMain.m, reducePts_haa.m, ComputeStat_web.m).
    the reference points above the plane (``P . [x y z 1] > 0``) with distance < ``max_dist``.
 4. overall = (acc + comp) / 2.
 
-The official distance search works on blocks of ``max_dist`` tiling the box
-``[BB_min, BB_min + (floor((BB_max - BB_min) / max_dist) + 1) * max_dist)``; points outside it get
-``max_dist`` and so never count. This is reproduced; inside it the block search equals an exact
-nearest-neighbour search, which is what a KD-tree gives here.
+The official distance search (``MaxDistCP`` with ``MaxDist = 60`` in PointCompareMain.m) works on
+blocks of 60 mm tiling the box ``[BB_min, BB_min + (floor((BB_max - BB_min) / 60) + 1) * 60)``; points
+outside it get the maximum distance and so never count. This is reproduced (``search_block``); inside the
+box the block search equals an exact nearest-neighbour search, which is what a KD-tree gives here. The
+20 mm outlier cut is ComputeStat_web.m's ``MaxDist = 20``.
 
 CLI: ``python -m mscvp_lit.evaluation.dtu --ply PLY --dtu-gt ROOT --scan N`` prints the metrics as JSON.
 """
@@ -60,10 +61,10 @@ def in_observation_mask(points: np.ndarray, obs_mask: ObservationMask) -> np.nda
     return result
 
 
-def in_search_box(points: np.ndarray, bb: np.ndarray, max_dist: float) -> np.ndarray:
-    """Bool [N]: inside the box tiled by the official block-wise distance search."""
-    blocks = np.floor((bb[1] - bb[0]) / max_dist) + 1
-    low, high = bb[0], bb[0] + blocks * max_dist
+def in_search_box(points: np.ndarray, bb: np.ndarray, block: float) -> np.ndarray:
+    """Bool [N]: inside the box tiled by the official block-wise distance search (blocks of ``block``)."""
+    blocks = np.floor((bb[1] - bb[0]) / block) + 1
+    low, high = bb[0], bb[0] + blocks * block
     return np.all((points >= low) & (points < high), axis=1)
 
 
@@ -85,6 +86,7 @@ def evaluate(
     thin: float = 0.2,
     max_dist: float = 20.0,
     seed: int = 0,
+    search_block: float = 60.0,
 ) -> dict[str, float]:
     """DTU accuracy, completeness and overall (scene units, mm) of one reconstruction.
 
@@ -94,6 +96,7 @@ def evaluate(
             ``ObsMask{N}_10.mat``). plane: the 4-vector ``P`` of ``Plane{N}.mat``.
         thin: thinning distance (<= 0 disables thinning). max_dist: distances at or above it are ignored.
         seed: seed of the thinning order.
+        search_block: block size of the official distance search (fixes the box points must lie in).
     Returns:
         dict with ``acc``, ``comp``, ``overall`` and the point counts behind them (NaN where no point counts).
     """
@@ -106,9 +109,9 @@ def evaluate(
     if thin > 0 and len(data):
         data = data[thin_points(data, thin, seed=seed)]
     dist_data = nearest_distances(data, stl, max_dist=max_dist)
-    dist_data[~in_search_box(data, mask.bb, max_dist)] = np.inf
+    dist_data[~in_search_box(data, mask.bb, search_block)] = np.inf
     dist_stl = nearest_distances(stl, data, max_dist=max_dist)
-    dist_stl[~in_search_box(stl, mask.bb, max_dist)] = np.inf
+    dist_stl[~in_search_box(stl, mask.bb, search_block)] = np.inf
     acc_values = dist_data[in_observation_mask(data, mask) & (dist_data < max_dist)]
     comp_values = dist_stl[above_plane(stl, plane_vec) & (dist_stl < max_dist)]
     acc, comp = _mean_or_nan(acc_values), _mean_or_nan(comp_values)
