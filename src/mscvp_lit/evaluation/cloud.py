@@ -40,7 +40,7 @@ def nearest_distances(
     return out
 
 
-def thin_points(points: np.ndarray, min_dist: float, seed: int = 0, chunk: int = 2_000_000) -> np.ndarray:
+def thin_points(points: np.ndarray, min_dist: float, seed: int = 0, chunk: int = 1_000_000) -> np.ndarray:
     """Boolean keep-mask [N] of a greedy thinning to ``min_dist`` in a seeded random order.
 
     Semantics of the DTU ``reducePts_haa``: visit the points in a random order; a point that is still kept
@@ -58,36 +58,33 @@ def thin_points(points: np.ndarray, min_dist: float, seed: int = 0, chunk: int =
     tree = cKDTree(points)
     kept = np.zeros(num, dtype=bool)
     for start in range(0, num, chunk):
-        members = order[start : start + chunk]  # ranks start .. start+len-1
+        members = order[start : start + chunk]  # local index i <-> rank start + i
+        size = len(members)
         pairs = cKDTree(points[members]).sparse_distance_matrix(tree, min_dist, output_type="ndarray")
-        member = members[pairs["i"]]
-        other = pairs["j"]
-        earlier = rank[other] < rank[member]
-        member, other = member[earlier], other[earlier]
+        local = pairs["i"]
+        other_rank = rank[pairs["j"]]
+        earlier = other_rank < start + local
+        local, other_rank, other = local[earlier], other_rank[earlier], pairs["j"][earlier]
+        del pairs
         # neighbours from earlier chunks are decided: a kept one removes the member
-        from_before = rank[other] < start
-        removed_local = np.zeros(num, dtype=bool)
-        removed_local[member[from_before & kept[other]]] = True
-        inside = ~from_before
-        a, b = other[inside], member[inside]  # edge a -> b with rank[a] < rank[b], both in this chunk
-        undecided = np.zeros(num, dtype=bool)
-        undecided[members] = ~removed_local[members]
-        keep_now = np.zeros(num, dtype=bool)
+        from_before = other_rank < start
+        undecided = np.ones(size, dtype=bool)
+        undecided[local[from_before & kept[other]]] = False
+        # edges a -> b inside the chunk, a earlier than b (local indices)
+        a, b = other_rank[~from_before] - start, local[~from_before]
+        del local, other_rank, other, from_before
+        keep_now = np.zeros(size, dtype=bool)
         live = undecided[a] & undecided[b]
         a, b = a[live], b[live]
-        while True:
-            # b cannot be decided while it has an undecided earlier neighbour
-            blocked = np.zeros(num, dtype=bool)
+        while undecided.any():
+            # a point with an undecided earlier neighbour has to wait
+            blocked = np.zeros(size, dtype=bool)
             blocked[b] = True
             newly_kept = undecided & ~blocked
-            if not newly_kept.any():
-                break
             keep_now |= newly_kept
             undecided &= ~newly_kept
-            victims = b[newly_kept[a]]
-            undecided[victims] = False
+            undecided[b[newly_kept[a]]] = False
             live = undecided[a] & undecided[b]
             a, b = a[live], b[live]
-        keep_now |= undecided  # points without undecided earlier neighbours left
-        kept |= keep_now
+        kept[members[keep_now]] = True
     return kept
