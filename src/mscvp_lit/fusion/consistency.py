@@ -78,6 +78,18 @@ def _transform(points: Tensor, rotation: Tensor, translation: Tensor) -> Tensor:
     return rotation.float() @ points + translation.float()[:, None]
 
 
+def _pixel_transform(k_from: Tensor, e_from: Tensor, k_to: Tensor, e_to: Tensor) -> tuple[Tensor, Tensor]:
+    """M [3,3], t [3] (float32, composed in float64) with ``K_to (R X + t) = M [u d, v d, d] + t'``.
+
+    Maps a pixel (u, v) at depth d of camera ``from`` to homogeneous pixel coordinates of camera ``to``,
+    whose third entry is the depth there (intrinsics have the last row [0, 0, 1]).
+    """
+    rot, trans = _relative_pose(e_from, e_to)
+    k_to64 = k_to.double()
+    matrix = k_to64 @ rot @ torch.linalg.inv(k_from.double())
+    return matrix.float(), (k_to64 @ trans).float()
+
+
 def _sample_bilinear(image: Tensor, x: Tensor, y: Tensor) -> Tensor:
     """Bilinearly sample ``image`` [H,W] at pixel positions x, y [N] (zeros outside)."""
     height, width = image.shape
@@ -100,7 +112,8 @@ def reproject_source(
 
     Args:
         depth_ref: [H,W] reference depth (<= 0 means no depth).
-        k_ref, k_src: [3,3] intrinsics. extrinsic_ref, extrinsic_src: [4,4] world-to-camera.
+        k_ref, k_src: [3,3] intrinsics (last row [0, 0, 1]). extrinsic_ref, extrinsic_src: [4,4]
+            world-to-camera.
         depth_src: [Hs,Ws] source depth.
     Returns:
         reproj_error [H,W] pixels, depth_reprojected [H,W] (depth in the reference camera of the point
@@ -108,30 +121,24 @@ def reproject_source(
     """
     height, width = depth_ref.shape
     src_h, src_w = depth_src.shape
-    device = depth_ref.device
-    xs, ys = _pixel_grid(height, width, device)
-    pix = torch.stack([xs.reshape(-1), ys.reshape(-1), torch.ones_like(xs).reshape(-1)])  # [3,N]
-    k_ref64, k_src64 = k_ref.double(), k_src.double()
-    cam_ref = (torch.linalg.inv(k_ref64).float() @ pix) * depth_ref.reshape(1, -1)
-    rot, trans = _relative_pose(extrinsic_ref, extrinsic_src)
-    cam_src = _transform(cam_ref, rot, trans)
-    z_src = cam_src[2]
-    proj = k_src64.float() @ cam_src
+    xs, ys = _pixel_grid(height, width, depth_ref.device)
+    xs, ys, d_ref = xs.reshape(-1), ys.reshape(-1), depth_ref.reshape(-1)
+    forward, forward_t = _pixel_transform(k_ref, extrinsic_ref, k_src, extrinsic_src)
+    proj = torch.addmm(forward_t[:, None], forward, torch.stack([xs * d_ref, ys * d_ref, d_ref]))
+    z_src = proj[2]
     safe_z = torch.where(z_src > 0, z_src, torch.ones_like(z_src))
     x_src, y_src = proj[0] / safe_z, proj[1] / safe_z
     inside = (z_src > 0) & (x_src >= 0) & (x_src <= src_w - 1) & (y_src >= 0) & (y_src <= src_h - 1)
     sampled = _sample_bilinear(depth_src, x_src, y_src)
-    # back-project the source point at the sampled depth and bring it into the reference camera
-    pix_src = torch.stack([x_src, y_src, torch.ones_like(x_src)])
-    cam_src_back = (torch.linalg.inv(k_src64).float() @ pix_src) * sampled[None]
-    rot_back, trans_back = _relative_pose(extrinsic_src, extrinsic_ref)
-    cam_ref_back = _transform(cam_src_back, rot_back, trans_back)
-    depth_reprojected = cam_ref_back[2]
-    proj_ref = k_ref64.float() @ cam_ref_back
+    # back-project the source pixel at the sampled depth into the reference camera
+    backward, backward_t = _pixel_transform(k_src, extrinsic_src, k_ref, extrinsic_ref)
+    back = torch.addmm(
+        backward_t[:, None], backward, torch.stack([x_src * sampled, y_src * sampled, sampled])
+    )
+    depth_reprojected = back[2]
     safe_back = torch.where(depth_reprojected > 0, depth_reprojected, torch.ones_like(depth_reprojected))
-    x_back, y_back = proj_ref[0] / safe_back, proj_ref[1] / safe_back
-    error = torch.sqrt((x_back - pix[0]) ** 2 + (y_back - pix[1]) ** 2)
-    valid = inside & (sampled > 0) & (depth_reprojected > 0) & (depth_ref.reshape(-1) > 0)
+    error = torch.hypot(back[0] / safe_back - xs, back[1] / safe_back - ys)
+    valid = inside & (sampled > 0) & (depth_reprojected > 0) & (d_ref > 0)
     shape = (height, width)
     return error.view(shape), depth_reprojected.view(shape), valid.view(shape)
 
@@ -216,6 +223,9 @@ def fuse(
         raise ValueError(
             f"fuse: intrinsics {tuple(k_t.shape)} / extrinsics {tuple(e_t.shape)} do not match V={num_views}"
         )
+    last_row = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64, device=device)
+    if not torch.allclose(k_t[:, 2], last_row.expand(num_views, 3)):
+        raise ValueError("fuse: intrinsics must have the last row [0, 0, 1]")
     if len(pairs) != num_views:
         raise ValueError(f"fuse: pairs has {len(pairs)} entries for {num_views} views")
     image_t: Tensor | None = None
