@@ -330,3 +330,35 @@ def test_full_resolution_fusion_speed() -> None:
     points, _ = fuse_scene(full)
     assert time.perf_counter() - start < 60
     assert len(points) > 1_000_000
+
+
+def test_real_sensor_depth_is_mutually_consistent(shared_dir: Path) -> None:
+    """HoloLens sensor depth (mm, real poses): most valid pixels pass the check, on the GT surface."""
+    from mscvp_lit.data.io import read_cam_file, read_pair_file, read_pfm
+
+    root = shared_dir / "data" / "hololens_mini" / "hololens000"
+    if not root.is_dir():
+        pytest.skip(f"{root} not present")
+    pairs = read_pair_file(root / "cams" / "pair.txt")
+    ids = sorted(pairs)[:6]
+    depths = np.stack([read_pfm(root / "rendered_depth_maps" / f"{v:08d}.pfm") for v in ids])
+    cams = [read_cam_file(root / "cams" / f"{v:08d}_cam.txt") for v in ids]
+    intrinsics = np.stack([c.intrinsic for c in cams])
+    extrinsics = np.stack([c.extrinsic for c in cams])
+    position = {v: i for i, v in enumerate(ids)}
+    sources = [[position[s] for s, _ in pairs[v] if s in position] for v in ids]
+    points, _ = fuse(
+        depths,
+        np.ones_like(depths),
+        intrinsics,
+        extrinsics,
+        sources,
+        None,
+        **fusion_preset("mvsnet").as_kwargs() | {"min_views": 2},
+    )
+    valid = int((depths > 0).sum())
+    assert len(points) > 0.5 * valid
+    reference = np.concatenate(
+        [backproject_depth(d, k, e) for d, k, e in zip(depths, intrinsics, extrinsics)]
+    )
+    assert compare_to_reference(points, reference)["acc"] < 5.0  # mm
