@@ -242,3 +242,33 @@ def test_default_generation_is_fast(tmp_path: Path) -> None:
     start = time.perf_counter()
     generate(tmp_path / "default", SyntheticParams())
     assert time.perf_counter() - start < 20.0
+
+
+def _plane_sweep_depth(small: Path, ref: int, num_sources: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Winner-take-all plane sweep (5x5 SAD) over 128 fronto-parallel planes in 425..1065 mm."""
+    cam_r, image_r, depth_r = _view(small, ref)
+    pairs = read_pair_file(small / "dtu_train" / "Cameras" / "pair.txt")
+    sources = [_view(small, src) for src, _ in pairs[ref][:num_sources]]
+    planes = np.linspace(425.0, 1065.0, 128)
+    height, width = depth_r.shape
+    v, u = np.mgrid[0:height, 0:width]
+    rays = np.linalg.inv(cam_r.intrinsic) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+    cost = np.zeros((planes.size, height, width), np.float32)
+    for index, plane in enumerate(planes):
+        world = np.linalg.inv(cam_r.extrinsic) @ np.vstack([rays * plane, np.ones(u.size)])
+        for cam_s, image_s, _ in sources:
+            proj = cam_s.intrinsic @ (cam_s.extrinsic @ world)[:3]
+            map_x = (proj[0] / proj[2]).reshape(height, width).astype(np.float32)
+            map_y = (proj[1] / proj[2]).reshape(height, width).astype(np.float32)
+            warped = cv2.remap(image_s, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            cost[index] += cv2.blur(np.abs(warped - image_r).mean(axis=2), (5, 5))
+    return planes[cost.argmin(axis=0)], depth_r
+
+
+def test_plane_sweep_stereo_recovers_the_depth(small: Path) -> None:
+    """Without any learning, photometric matching finds the true depth for most pixels: the scenes
+    are matchable, so a network has something to learn."""
+    estimate, truth = _plane_sweep_depth(small, ref=2)
+    error = np.abs(estimate - truth)
+    assert (error < 15.0).mean() > 0.6, float((error < 15.0).mean())
+    assert np.median(error) < 10.0
