@@ -132,13 +132,13 @@ def test_write_records_is_atomic_and_leaves_no_temp_file(tmp_path: Path) -> None
 
 
 def test_tiny_forward_record_counts_the_feature_extractor_flops_exactly() -> None:
-    spec = ForwardSpec(48, 64, views=3, levels=3)
+    spec = ForwardSpec(24, 32, views=3, levels=3)
     record = run_forward(spec, RunOptions(repeat=1))
     assert record["seconds"] > 0 and record["peak_mem_bytes"] >= record["baseline_mem_bytes"] > 0
     # 9 conv3x3 layers 3-64-64-64-32-32-32-16-16-16: 2 FLOPs per MAC, every pixel of every level and view
     channels = [3, 64, 64, 64, 32, 32, 32, 16, 16, 16]
     per_pixel = 2 * 9 * sum(a * b for a, b in itertools.pairwise(channels))
-    pixels = sum((48 >> i) * (64 >> i) for i in range(3)) * 3
+    pixels = sum((24 >> i) * (32 >> i) for i in range(3)) * 3
     feature = record["per_stage"]["feature"]
     assert feature["flops"] == per_pixel * pixels
     assert record["flops"] > feature["flops"] and record["per_stage"]["rest"]["flops"] > 0
@@ -189,3 +189,25 @@ def test_worker_reports_a_missing_cuda_device_as_a_failed_record(tmp_path: Path)
     record = json.loads(out.read_text())
     validate_record(record)
     assert record["status"] == "failed" and "torch.cuda.is_available() is False" in record["error"]
+
+
+def test_merge_keeps_other_records_and_replaces_the_remeasured_ones(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "results.json"
+    write_records(
+        out, [ok_record(name="forward_a", seconds=3.0), ok_record(name="selftest_dtu_eval", seconds=9.0)]
+    )
+
+    def measured(record: Record, args: object) -> dict[str, object]:
+        return ok_record(name=record.name, seconds=0.25)
+
+    monkeypatch.setattr(cli, "run_in_subprocess", measured)
+    assert cli.main(["--out", str(out), "--only", "selftest_dtu_eval", "--merge"]) == 0
+    assert [(r["name"], r["seconds"]) for r in read_records(out)] == [
+        ("forward_a", 3.0),
+        ("selftest_dtu_eval", 0.25),
+    ]
+    # without --merge the file holds only what this run measured
+    assert cli.main(["--out", str(out), "--only", "selftest_dtu_eval"]) == 0
+    assert [r["name"] for r in read_records(out)] == ["selftest_dtu_eval"]

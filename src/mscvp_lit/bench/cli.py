@@ -22,7 +22,7 @@ import torch
 
 from mscvp_lit.bench.forward import RunOptions
 from mscvp_lit.bench.registry import Record, find_record, select_records
-from mscvp_lit.bench.report import format_table, validate_record, write_records
+from mscvp_lit.bench.report import format_table, read_records, validate_record, write_records
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,6 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--threads", type=int, default=None, help="torch.set_num_threads (default: torch's)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random weights and inputs")
     parser.add_argument("--timeout", type=float, default=1800.0, help="seconds allowed per record")
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the records already in --out, replacing those measured again (same name)",
+    )
     parser.add_argument("--list", action="store_true", help="print the selected record names and exit")
     parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--worker-out", type=Path, default=None, help=argparse.SUPPRESS)
@@ -123,6 +128,13 @@ def worker_main(args: argparse.Namespace) -> int:
     return 0
 
 
+def previous_records(path: Path, replaced: set[str]) -> list[dict[str, Any]]:
+    """The records of an existing results file except those named in ``replaced`` (none if no file)."""
+    if not path.exists():
+        return []
+    return [r for r in read_records(path) if r["name"] not in replaced]
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.repeat < 1:
@@ -137,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if not records:
         print(f"no benchmark record matches --only {args.only!r}", file=sys.stderr)
-    results = []
+    kept = previous_records(args.out, {r.name for r in records}) if args.merge else []
+    results: list[dict[str, Any]] = []
     for record in records:
         print(f"[bench] {record.name} ...", file=sys.stderr, flush=True)
         entry = run_in_subprocess(record, args)
@@ -145,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
         seconds = entry.get("seconds")
         summary = f"{seconds:.3f} s" if isinstance(seconds, (int, float)) else entry.get("error")
         print(f"[bench] {record.name}: {entry['status']} ({summary})", file=sys.stderr, flush=True)
-        write_records(args.out, results)  # keep what is done so far if a later record takes the machine down
-    path = write_records(args.out, results)
+        # keep what is done so far if a later record takes the machine down
+        write_records(args.out, kept + results)
+    path = write_records(args.out, kept + results)
     if results:
         print(format_table(results))
     print(f"wrote {len(results)} record(s) to {path}")

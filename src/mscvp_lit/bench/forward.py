@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import statistics
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,10 +48,6 @@ class RunOptions:
     seed: int = 0
 
 
-def _median(values: list[float]) -> float:
-    return float(statistics.median(values))
-
-
 def feature_stage(
     feature: nn.Module,
     batch: MVSBatch,
@@ -83,12 +78,13 @@ def feature_stage(
                     feature(chunk)
 
     start_memory_window(device)
-    seconds, flops, _ = measure_runs(run, device, repeat, warmup)
+    runs = measure_runs(run, device, repeat, warmup)
     peak, _kind = memory_window_peak(device)
     return {
-        "seconds": _median(seconds),
-        "flops": flops,
-        "flops_per_s": flops_per_second(flops, _median(seconds)),
+        "seconds": runs.seconds,
+        "cpu_seconds": runs.cpu_seconds,
+        "flops": runs.flops,
+        "flops_per_s": flops_per_second(runs.flops, runs.seconds),
         "peak_mem_bytes": peak,
         "views_per_call": images.shape[0] if batched else 1,
     }
@@ -167,16 +163,19 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
             return target.depth(batch, spec.levels)
 
     baseline = start_memory_window(device)
-    seconds, flops, depth = measure_runs(forward, device, options.repeat, spec.warmup)
+    runs = measure_runs(forward, device, options.repeat, spec.warmup)
+    flops, depth = runs.flops, runs.result
     peak, peak_kind = memory_window_peak(device)
     record: dict[str, Any] = {
-        "seconds": _median(seconds),
-        "seconds_runs": seconds,
+        "seconds": runs.seconds,
+        "seconds_runs": runs.wall,
+        "cpu_seconds": runs.cpu_seconds,
+        "cpu_seconds_runs": runs.cpu,
         "peak_mem_bytes": peak,
         "peak_mem_kind": peak_kind,
         "baseline_mem_bytes": baseline,
         "flops": flops,
-        "flops_per_s": flops_per_second(flops, _median(seconds)),
+        "flops_per_s": flops_per_second(flops, runs.seconds),
         "dtype": spec.dtype,
         "height": spec.height,
         "width": spec.width,
@@ -197,6 +196,7 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
             "feature": stage,
             "rest": {
                 "seconds": rest_seconds,
+                "cpu_seconds": max(record["cpu_seconds"] - stage["cpu_seconds"], 0.0),
                 "flops": rest_flops,
                 "flops_per_s": flops_per_second(rest_flops, rest_seconds),
             },

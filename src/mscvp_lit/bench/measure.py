@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import statistics
 import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -56,18 +58,22 @@ def autocast_context(device: torch.device, dtype: torch.dtype) -> AbstractContex
     return torch.autocast(device.type, dtype=dtype)
 
 
-def time_runs(fn: Callable[[], Any], device: torch.device, repeat: int) -> list[float]:
-    """Wall-clock seconds of ``repeat`` consecutive calls of ``fn``."""
+def time_runs(fn: Callable[[], Any], device: torch.device, repeat: int) -> tuple[list[float], list[float]]:
+    """Wall-clock and process CPU seconds (all threads) of ``repeat`` consecutive calls of ``fn``.
+
+    On a shared machine the wall time grows with the load; the CPU time much less so.
+    """
     if repeat < 1:
         raise ValueError(f"repeat must be >= 1, got {repeat}")
-    seconds = []
+    wall, cpu = [], []
     for _ in range(repeat):
         synchronize(device)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         fn()
         synchronize(device)
-        seconds.append(time.perf_counter() - start)
-    return seconds
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return wall, cpu
 
 
 def count_flops(fn: Callable[[], Any]) -> tuple[int, Any]:
@@ -88,24 +94,44 @@ def flops_per_second(flops: int | None, seconds: float | None) -> float | None:
     return flops / seconds
 
 
-def measure_runs(
-    fn: Callable[[], Any], device: torch.device, repeat: int, warmup: bool
-) -> tuple[list[float], int, Any]:
-    """``(seconds of each timed run, FLOPs of one call, the last counted result)``.
+@dataclass
+class Measurement:
+    """Timed runs of one workload: wall and CPU seconds per run, FLOPs of one call, its last result."""
+
+    wall: list[float]
+    cpu: list[float]
+    flops: int
+    result: Any
+
+    @property
+    def seconds(self) -> float:
+        """Median wall-clock seconds of the timed runs."""
+        return float(statistics.median(self.wall))
+
+    @property
+    def cpu_seconds(self) -> float:
+        """Median process CPU seconds (summed over threads) of the timed runs."""
+        return float(statistics.median(self.cpu))
+
+
+def measure_runs(fn: Callable[[], Any], device: torch.device, repeat: int, warmup: bool) -> Measurement:
+    """Time ``repeat`` calls of ``fn`` and count the FLOPs of one.
 
     With ``warmup`` an untimed FLOP-counted call comes first, then ``repeat`` timed calls. Without it
     (the largest workloads) the first timed call is the FLOP-counted one and ``repeat - 1`` plain calls follow.
     """
     if warmup:
         flops, result = count_flops(fn)
-        return time_runs(fn, device, repeat), flops, result
+        wall, cpu = time_runs(fn, device, repeat)
+        return Measurement(wall, cpu, flops, result)
     counted: dict[str, tuple[int, Any]] = {}
 
     def counted_call() -> None:
         counted["run"] = count_flops(fn)
 
-    seconds = time_runs(counted_call, device, 1)
+    wall, cpu = time_runs(counted_call, device, 1)
     if repeat > 1:
-        seconds += time_runs(fn, device, repeat - 1)
+        more_wall, more_cpu = time_runs(fn, device, repeat - 1)
+        wall, cpu = wall + more_wall, cpu + more_cpu
     flops, result = counted["run"]
-    return seconds, flops, result
+    return Measurement(wall, cpu, flops, result)

@@ -90,7 +90,7 @@ def run_fusion(spec: FusionSpec, options: RunOptions) -> dict[str, Any]:
     inputs = [t.to(device) for t in (depths, confidences, intrinsics, extrinsics.float(), images)]
     baseline = start_memory_window(device)
     synchronize(device)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     points, _colors = fuse(
         inputs[0],
         inputs[1],
@@ -104,11 +104,12 @@ def run_fusion(spec: FusionSpec, options: RunOptions) -> dict[str, Any]:
         min_views=thresholds.min_views,
     )
     synchronize(device)
-    seconds = time.perf_counter() - start
+    seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - start_cpu
     peak, peak_kind = memory_window_peak(device)
     return {
         "seconds": seconds,
         "seconds_runs": [seconds],
+        "cpu_seconds": cpu_seconds,
         "peak_mem_bytes": peak,
         "peak_mem_kind": peak_kind,
         "baseline_mem_bytes": baseline,
@@ -158,17 +159,19 @@ def run_dtu_eval(spec: EvalSpec, options: RunOptions) -> dict[str, Any]:
     reconstruction, reference, obs_mask, plane = synthetic_scan(spec.points, spec.stl_points, options.seed)
     device = torch.device("cpu")
     baseline = start_memory_window(device)
-    seconds = []
+    seconds, cpu_seconds = [], []
     result: dict[str, float] = {}
     for _ in range(options.repeat):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = evaluate(reconstruction, reference, obs_mask, plane, thin=spec.thin, seed=options.seed)
         seconds.append(time.perf_counter() - start)
+        cpu_seconds.append(time.process_time() - start_cpu)
     peak, peak_kind = memory_window_peak(device)
     median = float(statistics.median(seconds))
     return {
         "seconds": median,
         "seconds_runs": seconds,
+        "cpu_seconds": float(statistics.median(cpu_seconds)),
         "peak_mem_bytes": peak,
         "peak_mem_kind": peak_kind,
         "baseline_mem_bytes": baseline,

@@ -95,8 +95,19 @@ def _format_rate(value: float | None, unit: str) -> str:
 
 
 def format_table(records: Sequence[dict[str, Any]]) -> str:
-    """A fixed-width text table: name, status, seconds, peak memory, GFLOP, throughput, device, dtype."""
-    header = ("name", "status", "seconds", "peak mem", "GFLOP", "throughput", "device", "dtype", "threads")
+    """A fixed-width text table: name, status, wall and CPU seconds, peak memory, GFLOP, throughput, ..."""
+    header = (
+        "name",
+        "status",
+        "seconds",
+        "cpu s",
+        "peak mem",
+        "GFLOP",
+        "throughput",
+        "device",
+        "dtype",
+        "threads",
+    )
     rows = [header]
     for r in records:
         flops = r.get("flops")
@@ -112,6 +123,7 @@ def format_table(records: Sequence[dict[str, Any]]) -> str:
                 r["name"],
                 r["status"],
                 "-" if seconds is None else f"{seconds:.3f}",
+                "-" if r.get("cpu_seconds") is None else f"{r['cpu_seconds']:.3f}",
                 _format_bytes(r.get("peak_mem_bytes")),
                 "-" if flops is None else f"{flops / 1e9:.1f}",
                 rate,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import statistics
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,13 +65,16 @@ def run_train_step(spec: TrainSpec, options: RunOptions) -> dict[str, Any]:
         return float(terms["total"].detach())
 
     baseline = start_memory_window(device)
-    seconds, flops, loss = measure_runs(step, device, options.repeat, warmup=True)
+    runs = measure_runs(step, device, options.repeat, warmup=True)
+    flops, loss = runs.flops, runs.result
     peak, peak_kind = memory_window_peak(device)
-    step_seconds = float(statistics.median(seconds))
+    step_seconds = runs.seconds
     return {
         "seconds": step_seconds / spec.batch_size,
+        "cpu_seconds": runs.cpu_seconds / spec.batch_size,
         "seconds_per_step": step_seconds,
-        "seconds_runs": seconds,
+        "seconds_runs": runs.wall,
+        "cpu_seconds_runs": runs.cpu,
         "peak_mem_bytes": peak,
         "peak_mem_kind": peak_kind,
         "baseline_mem_bytes": baseline,
