@@ -292,3 +292,25 @@ def test_maps_only_mode_keeps_no_buffers(tmp_path: Path) -> None:
     assert not (out / "pointcloud_metrics.json").exists()
     assert writer._buffers == {}
     assert not any(key.startswith("test/") for key in trainer.callback_metrics)
+
+
+def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from mscvp_lit.fusion.__main__ import main as refuse
+
+    scenes = build_scans()
+    out, _, _, _ = run_test(tmp_path, scenes, write_previews=False, range_figures_per_scan=0)
+    assert (out / "cams" / "scan1" / "pair.txt").is_file()
+    assert len(list((out / "images" / "scan2").glob("*.jpg"))) == len(VIEW_IDS)
+    original = trimesh.load(out / "points" / "scan1.ply")
+    assert refuse(["--run-dir", str(out), "--scans", "scan1", "--preset", "cvp", "--min-views", "2"]) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert report["num_views"] == len(VIEW_IDS)
+    again = trimesh.load(out / "points" / "scan1_cvp.ply")
+    # same depth maps, cameras and pairs: the same cloud (cameras are stored with 8 decimals)
+    assert len(again.vertices) == len(original.vertices) == report["num_points"]
+    np.testing.assert_allclose(again.vertices, original.vertices, atol=1e-4)
+    strict = refuse(["--run-dir", str(out), "--scans", "scan1", "--preset", "cvp", "--min-views", "5"])
+    assert strict == 0
+    assert json.loads(capsys.readouterr().out)["num_points"] < report["num_points"]
+    assert refuse(["--run-dir", str(tmp_path / "nothing")]) == 2
+    assert "no depth maps" in capsys.readouterr().err

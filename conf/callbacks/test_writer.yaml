@@ -9,6 +9,9 @@ test_writer:
   # e.g. {conf_threshold: 0.8, min_views: 2}
   fusion_overrides: null
   write_maps: true
+  # camera files, pair list and reference images: `python -m mscvp_lit.fusion --run-dir <run>` re-fuses
+  write_cameras: true
+  write_images: true
   write_previews: true
   fuse_points: true
   range_figures_per_scan: 1

@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import io
 import warnings
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 import torch
-import trimesh
 
 from mscvp_lit.callbacks.records import ViewRecord
-from mscvp_lit.data.io import write_bytes_atomic
 from mscvp_lit.evaluation.gt_depth import backproject_depth, compare_to_reference, subsample
 from mscvp_lit.fusion import FusionThresholds, fuse
 
@@ -73,24 +69,6 @@ def fuse_records(
         tensors["images"],
         **thresholds.as_kwargs(),  # type: ignore[arg-type]
     )
-
-
-def write_ply(path: str | Path, points: np.ndarray, colors: np.ndarray) -> Path:
-    """Write a binary PLY with vertex colours atomically."""
-    path = Path(path)
-    if len(points):
-        rgba = np.concatenate([colors, np.full((len(colors), 1), 255, np.uint8)], axis=1)
-        cloud = trimesh.PointCloud(vertices=points.astype(np.float64), colors=rgba)
-        data = cloud.export(file_type="ply", encoding="binary")
-    else:
-        # trimesh does not export an empty cloud: write a valid PLY with zero vertices
-        header = io.StringIO()
-        header.write("ply\nformat binary_little_endian 1.0\nelement vertex 0\n")
-        header.write("property float x\nproperty float y\nproperty float z\n")
-        header.write("property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
-        data = header.getvalue().encode()
-    write_bytes_atomic(path, data if isinstance(data, bytes) else data.encode())
-    return path
 
 
 def gt_depth_metrics(

@@ -4,6 +4,8 @@ point-cloud metrics.
 Output layout under ``output_dir``::
 
     depth/<scan>/{view:08d}.pfm            confidence/<scan>/{view:08d}.pfm
+    cams/<scan>/{view:08d}_cam.txt         K (at the depth maps' size) and extrinsic; cams/<scan>/pair.txt
+    images/<scan>/{view:08d}.jpg           reference image at the depth maps' size (colours for re-fusion)
     previews/<scan>/{view:08d}_depth.png   _confidence.png   _error.png (where GT depth exists)
     figures/<scan>_{view:08d}_range.png    per-level depth search range (paper Fig. 3b)
     points/<scan>.ply                      fused coloured point cloud
@@ -32,11 +34,19 @@ import torch.distributed as dist
 from lightning.pytorch.loggers import WandbLogger
 
 from mscvp_lit.callbacks.records import ViewRecord, records_from_batch
-from mscvp_lit.callbacks.scan_fusion import fuse_records, gt_depth_metrics, write_ply
-from mscvp_lit.data.io import write_bytes_atomic, write_pfm
+from mscvp_lit.callbacks.scan_fusion import fuse_records, gt_depth_metrics
+from mscvp_lit.data.io import (
+    CameraFile,
+    write_bytes_atomic,
+    write_cam_file,
+    write_image,
+    write_pair_file,
+    write_pfm,
+)
 from mscvp_lit.evaluation.dtu import evaluate_scan
 from mscvp_lit.evaluation.dtu_io import missing_gt_files, scan_number
 from mscvp_lit.fusion import FusionThresholds, fusion_preset, write_gipuma_workspace
+from mscvp_lit.fusion.ply import write_ply
 from mscvp_lit.visualization import (
     colorize_confidence,
     colorize_depth,
@@ -46,6 +56,7 @@ from mscvp_lit.visualization import (
 )
 
 _METRIC_KEYS = ("acc", "comp", "overall")
+_CAM_DEPTH_PLANES = 256  # depth line of the written camera files: min, (max - min) / 256, 256, max
 
 
 class TestTimeWriter(L.Callback):
@@ -58,6 +69,9 @@ class TestTimeWriter(L.Callback):
         fusion: fusion preset name (``cvp``, ``mvsnet``, ``dynamic``).
         fusion_overrides: thresholds replacing the preset's (keys of ``FusionThresholds``).
         write_maps: write the PFM depth / confidence maps.
+        write_cameras: write each view's camera file and the scan's pair list (scores 0), and
+            ``write_images`` the reference images, so that ``python -m mscvp_lit.fusion --run-dir`` can fuse
+            the run again with other thresholds.
         write_previews: write colourised PNG previews.
         fuse_points: fuse each scan into ``points/<scan>.ply`` (and evaluate it).
         range_figures_per_scan: number of views per scan (the first ones the test set visits) that get a
@@ -81,6 +95,8 @@ class TestTimeWriter(L.Callback):
         fusion: str = "cvp",
         fusion_overrides: dict[str, Any] | None = None,
         write_maps: bool = True,
+        write_cameras: bool = True,
+        write_images: bool = True,
         write_previews: bool = True,
         fuse_points: bool = True,
         range_figures_per_scan: int = 1,
@@ -112,6 +128,8 @@ class TestTimeWriter(L.Callback):
         self.thresholds = FusionThresholds(**merged)  # type: ignore[arg-type]
         self.fusion_name = fusion
         self.write_maps = write_maps
+        self.write_cameras = write_cameras
+        self.write_images = write_images
         self.write_previews = write_previews
         self.fuse_points = fuse_points
         self.range_figures_per_scan = range_figures_per_scan
@@ -275,6 +293,19 @@ class TestTimeWriter(L.Callback):
         if self.write_maps:
             write_pfm(self.output_dir / "depth" / record.scan / f"{name}.pfm", record.depth)
             write_pfm(self.output_dir / "confidence" / record.scan / f"{name}.pfm", record.confidence)
+        if self.write_cameras:
+            depth_range = record.depth_max - record.depth_min
+            camera = CameraFile(
+                extrinsic=record.extrinsic,
+                intrinsic=record.intrinsic,
+                depth_min=record.depth_min,
+                depth_interval=depth_range / _CAM_DEPTH_PLANES,
+                depth_num=_CAM_DEPTH_PLANES,
+                depth_max=record.depth_max,
+            )
+            write_cam_file(self.output_dir / "cams" / record.scan / f"{name}_cam.txt", camera)
+        if self.write_images:
+            write_image(self.output_dir / "images" / record.scan / f"{name}.jpg", record.image)
         if self.write_previews:
             folder = self.output_dir / "previews" / record.scan
             write_png(
@@ -308,12 +339,14 @@ class TestTimeWriter(L.Callback):
         """Fuse, write and evaluate one scan, then free its buffer."""
         records = list(self._buffers.get(scan, {}).values())
         self._finished.add(scan)
+        pairs = self._pairs(trainer, scan)
+        if self.write_cameras and pairs is not None:
+            table = {view: [(s, 0.0) for s in sources] for view, sources in pairs.items()}
+            write_pair_file(self.output_dir / "cams" / scan / "pair.txt", table)
         if not self.fuse_points or not records:
             self._buffers.pop(scan, None)
             return
-        points, colors = fuse_records(
-            scan, records, self._pairs(trainer, scan), self.thresholds, self._device(pl_module)
-        )
+        points, colors = fuse_records(scan, records, pairs, self.thresholds, self._device(pl_module))
         write_ply(self.output_dir / "points" / f"{scan}.ply", points, colors)
         metrics: dict[str, Any] = {"num_views": len(records), "num_points": len(points)}
         if self._uses_dtu_gt(scan):

@@ -1,0 +1,86 @@
+"""Fuse a test run's depth maps again: ``python -m mscvp_lit.fusion --run-dir RUN [--preset mvsnet]``.
+
+Writes ``<out>/points/<scan>_<preset>.ply`` (``--out`` defaults to the run folder) and prints one JSON
+object per scan (with DTU metrics when ``--dtu-gt`` is given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+
+from mscvp_lit.fusion.consistency import fuse
+from mscvp_lit.fusion.ply import write_ply
+from mscvp_lit.fusion.presets import FUSION_PRESETS, FusionThresholds, fusion_preset
+from mscvp_lit.fusion.run_dir import load_run_scan, run_scans
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m mscvp_lit.fusion", description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--run-dir", required=True, help="test run output folder (depth/, confidence/, cams/)"
+    )
+    parser.add_argument("--scans", nargs="*", default=None, help="scans to fuse (default: all in the run)")
+    parser.add_argument("--preset", default="cvp", choices=sorted(FUSION_PRESETS), help="threshold preset")
+    parser.add_argument("--conf-threshold", type=float, default=None, help="override the preset's value")
+    parser.add_argument("--reproj-px", type=float, default=None, help="override (single rule)")
+    parser.add_argument("--rel-depth", type=float, default=None, help="override (single rule)")
+    parser.add_argument("--min-views", type=int, default=None, help="override (single rule)")
+    parser.add_argument("--dtu-gt", default=None, help="DTU evaluation root: also compute acc/comp/overall")
+    parser.add_argument("--out", default=None, help="output folder (default: the run folder)")
+    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    args = parser.parse_args(argv)
+    kwargs = fusion_preset(args.preset).as_kwargs()
+    overrides = {
+        "conf_threshold": args.conf_threshold,
+        "reproj_px": args.reproj_px,
+        "rel_depth": args.rel_depth,
+        "min_views": args.min_views,
+    }
+    kwargs.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        thresholds = FusionThresholds(**kwargs)  # type: ignore[arg-type]
+        scans = args.scans or run_scans(args.run_dir)
+        out = Path(args.out or args.run_dir)
+        for scan in scans:
+            data = load_run_scan(args.run_dir, scan)
+            tensors = {
+                k: torch.from_numpy(data[k]).to(args.device)
+                for k in ("depths", "confidences", "intrinsics", "extrinsics")
+            }
+            images = None if data["images"] is None else torch.from_numpy(data["images"]).to(args.device)
+            points, colors = fuse(
+                tensors["depths"],
+                tensors["confidences"],
+                tensors["intrinsics"],
+                tensors["extrinsics"],
+                data["pairs"],
+                images,
+                **thresholds.as_kwargs(),  # type: ignore[arg-type]
+            )
+            ply = out / "points" / f"{scan}_{args.preset}.ply"
+            write_ply(ply, points, colors)
+            report: dict[str, object] = {
+                "scan": scan,
+                "ply": str(ply),
+                "num_points": len(points),
+                "num_views": len(data["views"]),
+            }
+            if args.dtu_gt:
+                from mscvp_lit.evaluation.dtu import evaluate_scan
+
+                report.update(evaluate_scan(points, args.dtu_gt, scan))
+            print(json.dumps(report))
+    except (FileNotFoundError, ValueError, KeyError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
