@@ -88,6 +88,10 @@ def _run_train_fixture(name: str) -> None:
             assert terms[key].item() == pytest.approx(value, rel=1e-5), key
     loss = official_loss(fixture["variant"], outputs, fixture["depth_gt_list"])
     assert loss.item() == pytest.approx(fixture["loss"].item(), rel=1e-5)
+    # the same loss from the official output keys alone (without the project's NetworkOutput)
+    keys_only = {k: v for k, v in outputs.items() if k != "network_output"}
+    again = official_loss(fixture["variant"], keys_only, fixture["depth_gt_list"])
+    assert again.item() == pytest.approx(fixture["loss"].item(), rel=1e-5)
 
     loss.backward()
     grads, expected = model.official_grads(), fixture["grads"]

@@ -8,7 +8,14 @@ from typing import Any
 from torch import Tensor
 
 from mscvp_lit.compat.keys import check_variant
-from mscvp_lit.losses import confidence_loss_code, smooth_l1_masked, stereo_focal_loss_code, unimodal_target
+from mscvp_lit.losses import (
+    CodeLoss,
+    CVPLoss,
+    confidence_loss_code,
+    smooth_l1_masked,
+    stereo_focal_loss_code,
+    unimodal_target,
+)
 
 # train_final.py: level weights finest first, focal exponent, confidence weight
 MSCVP_LEVEL_WEIGHTS = (2.0, 1.0, 0.5)
@@ -25,13 +32,37 @@ def official_loss_terms(
 
     Args:
         variant: "cvp_mvsnet" or "mscvp_mvsnet".
-        outputs: :class:`OfficialModel` outputs (official keys).
+        outputs: :class:`OfficialModel` outputs; with ``network_output`` the project's ``CVPLoss`` /
+            ``CodeLoss`` recipes compute it, otherwise the official keys alone are used.
         depth_gt_levels: list of [B,h,w] ground truth, finest first, 0 = invalid.
     """
     check_variant(variant)
     estimates = outputs["depth_est_list"]
     if len(depth_gt_levels) < len(estimates):
         raise ValueError(f"{len(estimates)} depth levels but only {len(depth_gt_levels)} ground-truth levels")
+    network_output = outputs.get("network_output")
+    if network_output is not None:
+        # the project's released-code recipes, fed with the official per-level ground truth
+        levels = network_output["levels"]
+        gts = [gt.float() for gt in depth_gt_levels[: len(levels)]]
+        if variant == "cvp_mvsnet":
+            return CVPLoss(min_depth=CVP_VALID_DEPTH).compute(
+                levels, [(gt, gt > CVP_VALID_DEPTH) for gt in gts]
+            )
+        recipe = CodeLoss(
+            level_weights=MSCVP_LEVEL_WEIGHTS,
+            focal_gamma=MSCVP_FOCAL_GAMMA,
+            lambda_confidence=MSCVP_CONFIDENCE_WEIGHT,
+        )
+        return recipe.compute(levels, [(gt, gt > 0) for gt in gts])
+    return _official_terms_from_dict(variant, outputs, depth_gt_levels)
+
+
+def _official_terms_from_dict(
+    variant: str, outputs: Mapping[str, Any], depth_gt_levels: Sequence[Tensor]
+) -> dict[str, Tensor]:
+    """The same loss computed from the official output keys alone (no ``network_output``)."""
+    estimates = outputs["depth_est_list"]
     terms: dict[str, Tensor] = {}
     total: Tensor | None = None
     for i, est in enumerate(estimates):
