@@ -106,7 +106,12 @@ def run_in_subprocess(record: Record, args: argparse.Namespace) -> dict[str, Any
         text = Path(tmp).read_text()
         if not text.strip():
             return failed_entry(record, options, "worker wrote no record")
-        return json.loads(text)
+        entry = json.loads(text)
+        if entry.get("status") != "ok":
+            sys.stderr.write(completed.stderr[-4000:])  # the worker's traceback
+        return entry
+    except json.JSONDecodeError as err:
+        return failed_entry(record, options, f"worker wrote an unreadable record ({err})")
     except subprocess.TimeoutExpired:
         return failed_entry(record, options, f"timed out after {args.timeout:.0f} s")
     finally:
@@ -143,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.worker_out is None:
             raise SystemExit("--worker needs --worker-out")
         return worker_main(args)
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     records = select_records(args.only)
     if args.list:
         print("\n".join(r.name for r in records))
