@@ -242,12 +242,22 @@ def test_memory_and_runtime_columns_of_table4(tmp_path: Path) -> None:
 
 
 def test_runs_with_extra_overrides_become_separate_rows(tmp_path: Path) -> None:
-    make_job(tmp_path, "0", "ablation_ms", metrics=cloud_metrics(0.3, 0.3))
-    make_job(tmp_path, "1", "ablation_ms", metrics=cloud_metrics(0.5, 0.5), overrides=["model/loss=code"])
+    smoke = ["debug=smoke"]
+    make_job(tmp_path, "0", "ablation_ms", metrics=cloud_metrics(0.3, 0.3), overrides=smoke)
+    make_job(
+        tmp_path, "1", "ablation_ms", metrics=cloud_metrics(0.5, 0.5), overrides=[*smoke, "model/loss=code"]
+    )
+    make_job(tmp_path, "2", "ablation_cvp", metrics=cloud_metrics(0.4, 0.4), overrides=smoke)
     table = collect(load_paper_table("table3", PAPER_DIR), read_sweep(tmp_path))
     rows = [row for row in table.rows if row.paper.experiment == "ablation_ms"]
     assert [row.variant for row in rows] == [(), ("model/loss=code",)]
     assert [row.cells["acc"].mean for row in rows] == [pytest.approx(0.3), pytest.approx(0.5)]
+    # an override shared by every run is reported once, not as a variant
+    assert table.common_overrides == ("debug=smoke",)
+    markdown = to_markdown(table)
+    assert "overrides of every run: debug=smoke" in markdown
+    assert "| ablation_ms [model/loss=code] |" in markdown
+    assert "| ablation_cvp |" in markdown
 
 
 def test_csv_has_one_line_per_row_with_paper_and_reproduced_values(tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ import os
 import statistics
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from mscvp_lit.tables.paper import EXTRA_METRICS, METRICS, PaperRow, PaperTable
@@ -71,6 +71,7 @@ class CollectedTable:
     metric_columns: tuple[str, ...]
     rows: tuple[TableRow, ...]
     other_jobs: tuple[JobRecord, ...]
+    common_overrides: tuple[str, ...] = ()
 
 
 def summarise(jobs: Sequence[JobRecord], metric: str) -> Cell:
@@ -88,14 +89,23 @@ def summarise(jobs: Sequence[JobRecord], metric: str) -> Cell:
 
 
 def collect(paper: PaperTable, jobs: Sequence[JobRecord]) -> CollectedTable:
-    """Match jobs to the paper's rows; rows run in several variants (extra overrides) repeat per variant."""
+    """Match jobs to the paper's rows by experiment name.
+
+    Overrides shared by every job of the table (``debug=smoke``, ``data.root=...``) are reported once;
+    a row whose jobs differ in other overrides (e.g. ``model/loss=code``) repeats once per variant.
+    """
     metric_columns = tuple(paper.metric_columns) + tuple(
         m for m in EXTRA_METRICS if m not in paper.metric_columns
     )
     row_experiments = set(paper.experiments)
+    table_jobs = [job for job in jobs if job.experiment in row_experiments]
+    common = set.intersection(*(set(job.variant) for job in table_jobs)) if table_jobs else set()
+    table_jobs = [
+        replace(job, variant=tuple(v for v in job.variant if v not in common)) for job in table_jobs
+    ]
     rows: list[TableRow] = []
     for paper_row in paper.rows:
-        mine = [job for job in jobs if paper_row.experiment and job.experiment == paper_row.experiment]
+        mine = [job for job in table_jobs if paper_row.experiment and job.experiment == paper_row.experiment]
         variants = sorted({job.variant for job in mine}) or [()]
         for variant in variants:
             selected = tuple(job for job in mine if job.variant == variant)
@@ -105,7 +115,7 @@ def collect(paper: PaperTable, jobs: Sequence[JobRecord]) -> CollectedTable:
                 cells = {m: summarise(selected, m) for m in metric_columns}
             rows.append(TableRow(paper_row, variant, selected, cells))
     others = tuple(job for job in jobs if job.experiment not in row_experiments)
-    return CollectedTable(paper, metric_columns, tuple(rows), others)
+    return CollectedTable(paper, metric_columns, tuple(rows), others, tuple(sorted(common)))
 
 
 def _published_text(value: float | None, digits: int) -> str:
@@ -160,6 +170,8 @@ def to_markdown(table: CollectedTable) -> str:
 
 def _notes(table: CollectedTable) -> list[str]:
     notes = []
+    if table.common_overrides:
+        notes.append("- overrides of every run: " + " ".join(table.common_overrides))
     for row in table.rows:
         for job in row.jobs:
             if job.status != "ok":
