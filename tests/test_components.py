@@ -25,6 +25,7 @@ from mscvp_lit.models.components import (
 from mscvp_lit.models.components import unet as unet_module
 from mscvp_lit.models.components.cost_volume import VarianceCost
 from mscvp_lit.models.components.features import extract_tiled
+from mscvp_lit.models.components.unet import regularize_in_row_bands
 from mscvp_lit.types import LevelOutput
 
 
@@ -291,3 +292,15 @@ def test_unet_inplace_inference_path_matches(monkeypatch: pytest.MonkeyPatch) ->
         monkeypatch.setattr(unet_module, "INPLACE_INFERENCE_ELEMENTS", 1)
         inplace = unet(volume)
     assert torch.allclose(inplace, reference, atol=1e-4)
+
+
+@pytest.mark.parametrize("height", [70, 75])
+def test_unet_row_bands_equal_direct_call(height: int) -> None:
+    torch.manual_seed(0)
+    unet = CostRegularizationUNet(4).eval()
+    volume = torch.randn(1, 4, 4, height, 6)
+    with torch.no_grad():
+        direct = unet(volume)
+        banded = regularize_in_row_bands(unet, volume, max_elements=16 * 4 * 6 * 72)
+    assert banded.shape == direct.shape
+    assert torch.allclose(banded, direct, atol=1e-5)

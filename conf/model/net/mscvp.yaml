@@ -17,4 +17,6 @@ auf_stage: 1
 # without gradients, warp in row chunks of at most this many elements (null: never chunk)
 max_warp_elements: 67108864
 # without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
-max_feature_pixels: 2097152
+max_feature_pixels: 524288
+# in inference, regularise in bands of rows so that the widest UNet activation holds at most this many elements
+max_unet_elements: 67108864

@@ -14,4 +14,6 @@ num_levels: 3
 auf_stage: 1
 max_warp_elements: 67108864
 # without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
-max_feature_pixels: 2097152
+max_feature_pixels: 524288
+# in inference, regularise in bands of rows so that the widest UNet activation holds at most this many elements
+max_unet_elements: 67108864

@@ -13,7 +13,7 @@ from mscvp_lit.models.components.confidence import photometric_confidence
 from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
 from mscvp_lit.models.components.hypotheses import LevelContext
-from mscvp_lit.models.components.unet import RegularizerPolicy
+from mscvp_lit.models.components.unet import RegularizerPolicy, regularize_in_row_bands
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.plan import HypothesisPlan
 from mscvp_lit.types import LevelOutput, NetworkOutput
@@ -37,6 +37,9 @@ class PyramidMVSNet(nn.Module):
             chunk holds at most this many elements (None: never chunk).
         max_feature_pixels: without gradients, run the feature extractor on at most this many pixels
             per call (one view, one band of rows at a time; None: all views at once).
+        max_unet_elements: in inference (eval mode, no gradients), regularise the cost volume in bands of
+            rows (with a halo, same result) so that the widest UNet activation of a band holds at most this
+            many elements (None: never).
     """
 
     def __init__(
@@ -50,7 +53,8 @@ class PyramidMVSNet(nn.Module):
         num_levels: int = 3,
         auf_stage: int = 1,
         max_warp_elements: int | None = 2**26,
-        max_feature_pixels: int | None = 2**21,
+        max_feature_pixels: int | None = 2**19,
+        max_unet_elements: int | None = 2**26,
     ) -> None:
         super().__init__()
         if not isinstance(plan, HypothesisPlan):
@@ -78,6 +82,7 @@ class PyramidMVSNet(nn.Module):
         self.num_levels = num_levels
         self.max_warp_elements = max_warp_elements
         self.max_feature_pixels = max_feature_pixels
+        self.max_unet_elements = max_unet_elements
 
     def _check_inputs(
         self, images: Tensor, intrinsics: Tensor, extrinsics: Tensor, depth_min: Tensor
@@ -120,6 +125,12 @@ class PyramidMVSNet(nn.Module):
             cost[..., start:stop, :] = chunk
         assert cost is not None
         return cost
+
+    def _regularize(self, unet: nn.Module, cost: Tensor) -> Tensor:
+        """Logits [B, D, h, w]; in row bands at inference when the volume is large."""
+        if self.training or torch.is_grad_enabled() or self.max_unet_elements is None:
+            return unet(cost)
+        return regularize_in_row_bands(unet, cost, self.max_unet_elements)
 
     def forward(
         self,
@@ -184,7 +195,7 @@ class PyramidMVSNet(nn.Module):
             features[level] = None
             cost = self._cost(level_features[:, 0], level_features[:, 1:], hypotheses, rot, trans)
             del level_features
-            logits = self.regularizers.select(entry.unet_role)(cost)
+            logits = self._regularize(self.regularizers.select(entry.unet_role), cost)
             del cost
             prob = torch.softmax(logits, dim=1)
             depth = torch.sum(prob * hypotheses, dim=1)

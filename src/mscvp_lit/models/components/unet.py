@@ -94,6 +94,39 @@ class CostRegularizationUNet(nn.Module):
         return logits[:, :depth, :height, :width]
 
 
+# rows of context each side of a row band: more than the UNet's receptive radius (about 18 input rows)
+UNET_TILE_HALO = 32
+
+
+@torch.no_grad()
+def regularize_in_row_bands(
+    unet: nn.Module, volume: Tensor, max_elements: int, width_channels: int = 16
+) -> Tensor:
+    """``unet(volume)`` over bands of rows with a halo, for inference on large volumes.
+
+    Each band starts on an even row (the stride-2 layers then sample the same grid as on the whole
+    volume) and carries ``UNET_TILE_HALO`` rows of context on each side, more than the receptive
+    radius, so the kept rows equal the direct call. ``max_elements`` bounds the widest activation
+    (``width_channels`` x D x rows x w) of one band.
+
+    Args:
+        volume: [B, C, D, h, w] cost volume.
+    Returns:
+        [B, D, h, w] logits.
+    """
+    batch, _, depth, height, width = volume.shape
+    per_row = batch * width_channels * depth * width
+    rows = max(2, (max_elements // per_row - 2 * UNET_TILE_HALO) // 2 * 2)
+    if rows >= height:
+        return unet(volume)
+    out = volume.new_empty(batch, depth, height, width)
+    for start in range(0, height, rows):
+        stop = min(start + rows, height)
+        lo, hi = max(0, start - UNET_TILE_HALO), min(height, stop + UNET_TILE_HALO)
+        out[:, :, start:stop] = unet(volume[:, :, :, lo:hi])[:, :, start - lo : stop - lo]
+    return out
+
+
 UNetFactory = Callable[[int], nn.Module]
 
 
