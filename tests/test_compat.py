@@ -197,3 +197,30 @@ def test_convert_rejects_bad_input(tmp_path: Path) -> None:
     with pytest.raises(RuntimeError, match="unexpected keys"):
         convert_official_checkpoint(bad, tmp_path / "o.ckpt", "cvp_mvsnet")
     assert not (tmp_path / "o.ckpt").exists()
+
+
+@pytest.mark.parametrize("net_config", ["cvp_official", "mscvp_official"])
+def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> None:
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    from mscvp_lit.compat import official_to_project_state_dict
+
+    variant = "cvp_mvsnet" if net_config == "cvp_official" else "mscvp_mvsnet"
+    fixture = _fixture(f"{variant}_test")
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        cfg = compose(f"model/net/{net_config}")
+    net = instantiate(cfg.model.net).eval()
+    weights = torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+    net.load_state_dict(official_to_project_state_dict(variant, weights, list(net.state_dict())))
+    inputs = fixture["inputs"]
+    with torch.no_grad():
+        out = net(
+            torch.cat((inputs["ref_img"][:, None], inputs["src_imgs"]), 1),
+            torch.cat((inputs["ref_in"][:, None], inputs["src_in"]), 1),
+            torch.cat((inputs["ref_ex"][:, None], inputs["src_ex"]), 1),
+            inputs["depth_min"],
+            inputs["depth_max"],
+        )
+    _assert_depths({"depth_est_list": [lv["depth"] for lv in out["levels"]]}, fixture, atol=1e-2)
