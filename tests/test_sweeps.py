@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Iterator, Sequence
@@ -110,6 +111,26 @@ def test_local_launcher_runs_jobs_in_parallel_processes(fresh_hydra: None) -> No
     assert (cfg.hydra.launcher.n_jobs, cfg.hydra.launcher.prefer) == (3, "processes")
     # one device per job, so Lightning never re-runs the multirun command line for DDP
     assert cfg.trainer.devices == 1
+
+
+@pytest.mark.slow
+def test_table4_sweep_launches_its_ten_jobs_in_order(tmp_path: Path) -> None:
+    """Jobs that stop at config validation (nothing to do) still get their dirs: count and order them."""
+    sweep_dir = tmp_path / "table4"
+    result = run_app(
+        ["-m", "table=table4", "train=false", "test=false", f"hydra.sweep.dir={sweep_dir}"], timeout=600
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    launched = re.findall(r"#(\d+) : experiment=(\S+)", result.stdout + result.stderr)
+    order = [name for _, name in sorted((int(i), name) for i, name in launched)]
+    assert len(order) == 10
+    assert order[:2] == ["table4_train_40x32", "table4_train_20x16"]
+    assert sorted(order[2:]) == sorted(p.stem for p in (CONF_DIR / "experiment").glob("table4_eval_*.yaml"))
+    assert [job.name for job in job_dirs(sweep_dir)] == sorted(f"{name}_seed42" for name in order)
+    for job in job_dirs(sweep_dir):
+        record = json.loads((job / "metrics.json").read_text())
+        assert (record["status"], record["experiment"]) == ("failed", job.name.rsplit("_seed", 1)[0])
+        assert "nothing to do" in record["error"]
 
 
 # ----------------------------------------------------------------------------- real sweeps
