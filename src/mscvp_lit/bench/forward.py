@@ -37,6 +37,8 @@ class ForwardSpec:
     warmup: bool = True
     compare_to_float32: bool = False
     channels_last: bool = False
+    # time the feature extractor on its own as well (doubles that stage's work)
+    per_stage: bool = True
 
 
 @dataclass(frozen=True)
@@ -188,7 +190,7 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
         "unit": "seconds per reference view",
     }
     feature = target.feature
-    if feature is not None:
+    if feature is not None and spec.per_stage:
         stage = feature_stage(feature, batch, spec.levels, device, dtype, options.repeat, spec.warmup)
         rest_seconds = max(record["seconds"] - stage["seconds"], 0.0)
         rest_flops = None if flops is None else flops - stage["flops"]

@@ -49,7 +49,11 @@ RECORDS: tuple[Record, ...] = (
         "forward_640x512_v5_l4_default_bf16",
         ForwardSpec(512, 640, views=5, levels=4, dtype="bfloat16", compare_to_float32=True),
     ),
-    _forward("forward_1600x1184_v5_l6_default", ForwardSpec(1184, 1600, views=5, levels=6, warmup=False)),
+    # no warm-up and no separate feature-stage run at DTU size (the stage split is in the 640x512 records)
+    _forward(
+        "forward_1600x1184_v5_l6_default",
+        ForwardSpec(1184, 1600, views=5, levels=6, warmup=False, per_stage=False),
+    ),
     Record(
         "feature_640x512_v5_l4",
         lambda options: run_feature_variants(ForwardSpec(512, 640, views=5, levels=4), options),
