@@ -160,14 +160,16 @@ def test_max_dist_and_voxel_rounding_follow_matlab() -> None:
 
 @pytest.mark.slow
 def test_speed_for_three_million_points() -> None:
+    """3M reconstruction points against 2M reference points within 30 s on 2 cores, measured as process
+    CPU time (<= 60 core-seconds) so that other load on the machine does not decide the outcome."""
     rng = np.random.default_rng(0)
     data = rng.uniform(0, 1, (3_000_000, 3)) * [400, 400, 2]
     stl = rng.uniform(0, 1, (2_000_000, 3)) * [400, 400, 2]
-    start = time.perf_counter()
+    start = time.process_time()
     result = evaluate(data, stl, full_mask(-1, 401, res=4.0), PLANE_BELOW)
-    elapsed = time.perf_counter() - start
-    assert np.isfinite(result["overall"])
-    assert elapsed < 30.0, f"3M-point evaluation took {elapsed:.1f} s"
+    cpu_seconds = time.process_time() - start
+    assert np.isfinite(result["overall"]) and result["num_thinned"] < len(data)
+    assert cpu_seconds < 60.0, f"3M-point evaluation used {cpu_seconds:.1f} CPU seconds"
 
 
 def write_gt(root: Path, scan: int, stl: np.ndarray, mask: ObservationMask, plane: np.ndarray) -> None:
