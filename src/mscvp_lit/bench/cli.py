@@ -47,6 +47,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def source_revision() -> str | None:
+    """``git`` commit of the checkout the package runs from (``+dirty`` with local changes), if any."""
+    root = Path(__file__).resolve().parents[3]
+    if not (root / ".git").exists():
+        return None
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--", "src", "conf"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if commit.returncode != 0:
+        return None
+    return commit.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
 def environment_fields(device: str) -> dict[str, Any]:
     """Fields every record carries about where it ran."""
     fields: dict[str, Any] = {
@@ -54,6 +79,7 @@ def environment_fields(device: str) -> dict[str, Any]:
         "torch": torch.__version__,
         "threads": torch.get_num_threads(),
     }
+    fields["source_revision"] = source_revision()
     if device == "cuda" and torch.cuda.is_available():
         fields["device_name"] = torch.cuda.get_device_name()
     fields["cpu_capability"] = torch.backends.cpu.get_cpu_capability()
