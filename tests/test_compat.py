@@ -199,7 +199,9 @@ def test_convert_rejects_bad_input(tmp_path: Path) -> None:
     assert not (tmp_path / "o.ckpt").exists()
 
 
-@pytest.mark.parametrize("net_config", ["cvp_official", "mscvp_official"])
+@pytest.mark.parametrize(
+    "net_config", [pytest.param("cvp_official", marks=pytest.mark.slow), "mscvp_official"]
+)
 def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> None:
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate

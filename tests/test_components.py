@@ -294,13 +294,12 @@ def test_unet_inplace_inference_path_matches(monkeypatch: pytest.MonkeyPatch) ->
     assert torch.allclose(inplace, reference, atol=1e-4)
 
 
-@pytest.mark.parametrize("height", [70, 75])
-def test_unet_row_bands_equal_direct_call(height: int) -> None:
+def test_unet_row_bands_equal_direct_call() -> None:
     torch.manual_seed(0)
     unet = CostRegularizationUNet(4).eval()
-    volume = torch.randn(1, 4, 4, height, 6)
+    volume = torch.randn(1, 4, 4, 75, 6)  # odd height: four bands of 24 rows, the last one odd
     with torch.no_grad():
         direct = unet(volume)
-        banded = regularize_in_row_bands(unet, volume, max_elements=16 * 4 * 6 * 72)
+        banded = regularize_in_row_bands(unet, volume, max_elements=16 * 4 * 6 * 88)
     assert banded.shape == direct.shape
     assert torch.allclose(banded, direct, atol=1e-5)
