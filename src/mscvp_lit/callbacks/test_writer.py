@@ -195,6 +195,10 @@ class TestTimeWriter(L.Callback):
     # ----------------------------------------------------------------------------------- hooks
     def on_test_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         self._reset()
+        if self.dtu_gt_root is None:
+            # a DataModule that knows its ground truth (e.g. the generated synthetic scenes) provides it
+            provided = getattr(getattr(trainer, "datamodule", None), "dtu_gt_root", None)
+            self.dtu_gt_root = Path(provided) if provided else None
         if self.dtu_gt_root is None or not self.fuse_points:
             return
         if not self.dtu_gt_root.is_dir():

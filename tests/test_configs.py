@@ -1,0 +1,99 @@
+"""Every option of the app's own groups (trainer, logger, callbacks, data, model/net, model/loss) composes
+and instantiates, and the config validator rejects what cannot run."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import hydra
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, open_dict
+
+from mscvp_lit.config import ConfigError, config_dir, instantiate_collection, validate_config
+
+CONF = config_dir()
+
+
+def _options(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
+
+
+@pytest.fixture(autouse=True)
+def _fresh_hydra() -> Iterator[None]:
+    GlobalHydra.instance().clear()
+    yield
+    GlobalHydra.instance().clear()
+
+
+def compose_app(overrides: list[str], output_dir: Path) -> DictConfig:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("main", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.output_dir = str(output_dir)
+        cfg.hydra.job.num = 0
+    HydraConfig.instance().set_config(cfg)
+    return cfg
+
+
+def test_packaged_conf_has_every_group() -> None:
+    for group in ("data", "model", "trainer", "logger", "callbacks", "experiment", "table", "paths", "debug"):
+        assert (CONF / group).is_dir(), group
+    assert (CONF / "hydra" / "launcher").is_dir()
+
+
+@pytest.mark.parametrize("logger", _options("logger"))
+def test_logger_options_instantiate_under_output_dir(tmp_path: Path, logger: str) -> None:
+    cfg = compose_app([f"logger={logger}"], tmp_path)
+    loggers = instantiate_collection(cfg, "logger")
+    if logger == "none":
+        assert loggers == []
+        return
+    assert len(loggers) == 1
+    assert str(tmp_path) in str(loggers[0].save_dir)
+
+
+@pytest.mark.parametrize("trainer", _options("trainer"))
+def test_trainer_options_instantiate(tmp_path: Path, trainer: str) -> None:
+    cfg = compose_app([f"trainer={trainer}", "trainer.accelerator=cpu"], tmp_path)
+    built = hydra.utils.instantiate(cfg.trainer, logger=False, enable_checkpointing=False)
+    assert built.max_epochs == cfg.trainer.max_epochs
+
+
+def test_default_callbacks_instantiate(tmp_path: Path) -> None:
+    cfg = compose_app([], tmp_path)
+    names = {type(c).__name__ for c in instantiate_collection(cfg, "callbacks")}
+    assert {"ModelCheckpoint", "RichProgressBar", "TestTimeWriter"} <= names
+
+
+@pytest.mark.parametrize("net", [p for p in _options("model/net")])
+@pytest.mark.parametrize("loss", _options("model/loss"))
+def test_model_options_instantiate(tmp_path: Path, net: str, loss: str) -> None:
+    cfg = compose_app([f"model/net={net}", f"model/loss={loss}"], tmp_path)
+    module = hydra.utils.instantiate(cfg.model)
+    assert sum(p.numel() for p in module.net.parameters()) > 0
+    assert type(module.loss_fn).__name__.lower().startswith(loss[:3])
+
+
+@pytest.mark.parametrize("data", _options("data"))
+def test_data_options_compose_with_a_root(tmp_path: Path, data: str) -> None:
+    cfg = compose_app([f"data={data}", f"data.root={tmp_path}"], tmp_path)
+    assert cfg.data.root == str(tmp_path)
+    assert "_target_" in cfg.data and "batch_size" in cfg.data
+
+
+def test_validator_collects_every_problem(tmp_path: Path) -> None:
+    cfg = compose_app(
+        ["data=dtu", f"data.root={tmp_path}/missing", "model.optimizer.lr=0", "data.batch_size=0"], tmp_path
+    )
+    with pytest.raises(ConfigError) as info:
+        validate_config(cfg)
+    message = str(info.value)
+    assert "data.root" in message and "model.optimizer.lr=0" in message and "data.batch_size=0" in message
+
+
+def test_validator_accepts_the_default_config(tmp_path: Path) -> None:
+    validate_config(compose_app([], tmp_path))
