@@ -131,6 +131,7 @@ def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, An
     fp32 = variants["fp32_nchw"]
     return {
         "seconds": fp32["seconds"],
+        "cpu_seconds": fp32["cpu_seconds"],
         "peak_mem_bytes": peak,
         "peak_mem_kind": peak_kind,
         "baseline_mem_bytes": baseline,
