@@ -5,7 +5,7 @@ defaults:
   - paths: default
   - data: synthetic
   - model: mscvp
-  - trainer: default
+  - trainer: synthetic
   - logger: wandb
   - callbacks: default
   - hydra: default

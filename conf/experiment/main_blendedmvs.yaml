@@ -10,6 +10,7 @@
 # Depth ranges come from each view's camera file. Loss weights as protocol/dtu.yaml.
 defaults:
   - override /data: blendedmvs
+  - override /trainer: default
 
 trainer:
   max_epochs: 40

@@ -17,6 +17,7 @@
 #   levels 2: finest first [2, 2, 1, 0.5].
 defaults:
   - override /data: dtu
+  - override /trainer: default
 
 trainer:
   max_epochs: 40
