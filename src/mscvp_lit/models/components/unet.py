@@ -42,8 +42,11 @@ class ConvBnReLU3d(nn.Module):
         self.conv = nn.Conv3d(c_in, c_out, 3, stride=stride, padding=1, bias=False)
         self.bn = nn.BatchNorm3d(c_out)
 
-    def forward(self, x: Tensor) -> Tensor:
-        return _bn_relu(self.bn, self.conv(x))
+    def forward(self, x: Tensor, order: tuple[int, int, int] = (2, 3, 4)) -> Tensor:
+        """x [B, C, ...] with its spatial axes permuted by ``order`` (the kernel is permuted alike)."""
+        conv = self.conv
+        weight = conv.weight if order == (2, 3, 4) else conv.weight.permute(0, 1, *order)
+        return _bn_relu(self.bn, F.conv3d(x, weight, None, conv.stride, conv.padding))
 
 
 class DeconvBnReLU3d(nn.Module):
@@ -56,8 +59,21 @@ class DeconvBnReLU3d(nn.Module):
         )
         self.bn = nn.BatchNorm3d(c_out)
 
-    def forward(self, x: Tensor) -> Tensor:
-        return _bn_relu(self.bn, self.conv(x))
+    def forward(self, x: Tensor, order: tuple[int, int, int] = (2, 3, 4)) -> Tensor:
+        """x [B, C, ...] with its spatial axes permuted by ``order`` (the kernel is permuted alike)."""
+        conv = self.conv
+        weight = conv.weight if order == (2, 3, 4) else conv.weight.permute(0, 1, *order)
+        out = F.conv_transpose3d(x, weight, None, conv.stride, conv.padding, conv.output_padding)
+        return _bn_relu(self.bn, out)
+
+
+def _fast_axis_order(spatial: tuple[int, ...]) -> tuple[int, int, int]:
+    """Permutation of the spatial axes (2, 3, 4) that moves the smallest one last (stable otherwise)."""
+    if spatial[2] <= min(spatial):
+        return (2, 3, 4)
+    smallest = 2 + min(range(3), key=lambda i: (spatial[i], i))
+    rest = tuple(a for a in (2, 3, 4) if a != smallest)
+    return (rest[0], rest[1], smallest)
 
 
 class CostRegularizationUNet(nn.Module):
@@ -82,15 +98,28 @@ class CostRegularizationUNet(nn.Module):
         pad = (0, width % 2, 0, height % 2, 0, depth % 2)
         if any(pad):
             volume = F.pad(volume, pad)
-        skip0 = self.enc0(volume)
+        # every layer is isotropic (3x3x3 kernels, same stride and padding on all axes), so the volume may be
+        # processed with its spatial axes permuted; putting the smallest axis last lets the CPU use its
+        # fast convolution kernels for batch-1 volumes with few depth planes
+        order = _fast_axis_order(tuple(volume.shape[-3:]))
+        x = volume if order == (2, 3, 4) else volume.permute(0, 1, *order).contiguous()
         del volume
-        skip1 = self.enc1(skip0)
-        x = self.enc2(skip1)
-        x = _add_skip(skip1, self.dec1(x))
+        for block in self.enc0:
+            x = block(x, order)
+        skip0 = x
+        for block in self.enc1:
+            x = block(x, order)
+        skip1 = x
+        for block in self.enc2:
+            x = block(x, order)
+        x = _add_skip(skip1, self.dec1(x, order))
         del skip1
-        x = _add_skip(skip0, self.dec0(x))
+        x = _add_skip(skip0, self.dec0(x, order))
         del skip0
-        logits = self.head(x).squeeze(1)
+        head = self.head.weight if order == (2, 3, 4) else self.head.weight.permute(0, 1, *order)
+        logits = F.conv3d(x, head, self.head.bias, self.head.stride, self.head.padding).squeeze(1)
+        if order != (2, 3, 4):
+            logits = logits.permute(0, *[order.index(axis) + 1 for axis in (2, 3, 4)]).contiguous()
         return logits[:, :depth, :height, :width]
 
 
