@@ -211,3 +211,15 @@ def test_merge_keeps_other_records_and_replaces_the_remeasured_ones(
     # without --merge the file holds only what this run measured
     assert cli.main(["--out", str(out), "--only", "selftest_dtu_eval"]) == 0
     assert [r["name"] for r in read_records(out)] == ["selftest_dtu_eval"]
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_tiny_forward_record_on_cuda_reports_cuda_peak_memory() -> None:
+    record = run_forward(
+        ForwardSpec(24, 32, views=3, levels=3, dtype="bfloat16", compare_to_float32=True),
+        RunOptions(device="cuda"),
+    )
+    assert record["peak_mem_kind"] == "cuda" and record["peak_mem_bytes"] > 0
+    assert record["seconds"] > 0 and record["flops"] > 0
+    assert record["depth_dev_vs_fp32_mm_median"] >= 0.0
