@@ -7,7 +7,7 @@ defaults:
   - model: mscvp
   - trainer: synthetic
   - logger: wandb
-  - callbacks: default
+  - callbacks: synthetic
   - hydra: default
   - optional experiment: null
   - optional table: null

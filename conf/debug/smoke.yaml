@@ -19,3 +19,5 @@ trainer:
 data:
   num_workers: 0
   batch_size: 1
+  # 128 rows keep 7-level evaluations (Table 4) possible
+  image_size: [128, 160]

@@ -11,6 +11,7 @@
 defaults:
   - override /data: blendedmvs
   - override /trainer: default
+  - override /callbacks: default
 
 trainer:
   max_epochs: 40

@@ -39,11 +39,14 @@ def validate_config(cfg: DictConfig) -> None:
     # built-in synthetic scenes are generated on first use, so their root need not exist yet
     generated = "synthetic" in str(_get(cfg, "data._target_")).lower()
     if data is not None and not generated:
-        root = _get(cfg, "data.root")
-        if root is None:
-            problems.append("data.root is not set: point it at the dataset, e.g. data.root=/path/to/dtu")
-        elif not Path(str(root)).expanduser().exists():
-            problems.append(f"data.root={root} does not exist")
+        # DTU may take its training and evaluation sets from separate roots
+        split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
+        roots = {k: v for k, v in split_roots.items() if v is not None} or {"root": _get(cfg, "data.root")}
+        for key, root in roots.items():
+            if root is None:
+                problems.append("data.root is not set: point it at the dataset, e.g. data.root=/path/to/dtu")
+            elif not Path(str(root)).expanduser().exists():
+                problems.append(f"data.{key}={root} does not exist")
         gt_root = _get(cfg, "data.dtu_gt_root")
         if gt_root is not None and not Path(str(gt_root)).expanduser().exists():
             problems.append(f"data.dtu_gt_root={gt_root} does not exist")

@@ -18,6 +18,7 @@
 defaults:
   - override /data: dtu
   - override /trainer: default
+  - override /callbacks: default
 
 trainer:
   max_epochs: 40
