@@ -194,9 +194,10 @@ def _write_failure(cfg: DictConfig, err: BaseException) -> None:
 
 def _is_multirun() -> bool:
     try:
-        return HydraConfig.get().mode.name == "MULTIRUN"
+        mode = HydraConfig.get().mode
     except ValueError:
         return False
+    return mode is not None and mode.name == "MULTIRUN"
 
 
 def _close_wandb() -> None:

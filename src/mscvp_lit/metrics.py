@@ -8,6 +8,7 @@ threshold (``thres2mm`` ... on DTU).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import torch
 import torch.nn.functional as F
@@ -29,6 +30,11 @@ class DepthMetrics(Metric):
 
     full_state_update = False
     higher_is_better = False
+    abs_sum: Tensor
+    sq_sum: Tensor
+    rel_sum: Tensor
+    count: Tensor
+    within: Tensor
 
     def __init__(self, thresholds: Sequence[float] = (2.0, 4.0, 8.0), unit: str = "mm") -> None:
         super().__init__()
@@ -105,13 +111,13 @@ class PyramidDepthMetrics(nn.Module):
         self.final.update(final_depth, gt, mask)
         while len(self.levels) < len(level_depths):
             self.levels.append(DepthMetrics(self.thresholds, self.unit).to(gt.device))
-        for metric, depth in zip(self.levels, level_depths):
-            gt_l, mask_l = resize_depth_nearest(gt, mask, tuple(depth.shape[-2:]))
+        for metric, depth in zip(self.level_metrics, level_depths):
+            gt_l, mask_l = resize_depth_nearest(gt, mask, (int(depth.shape[-2]), int(depth.shape[-1])))
             metric.update(depth, gt_l, mask_l)
 
     def compute(self) -> dict[str, float]:
         out = {f"{self.split}/{k}": float(v) for k, v in self.final.compute().items()}
-        for i, metric in enumerate(self.levels):
+        for i, metric in enumerate(self.level_metrics):
             if metric.update_count == 0:
                 continue
             out.update({f"{self.split}/level{i}/{k}": float(v) for k, v in metric.compute().items()})
@@ -119,5 +125,9 @@ class PyramidDepthMetrics(nn.Module):
 
     def reset(self) -> None:
         self.final.reset()
-        for metric in self.levels:
+        for metric in self.level_metrics:
             metric.reset()
+
+    @property
+    def level_metrics(self) -> list[DepthMetrics]:
+        return [cast(DepthMetrics, m) for m in self.levels]

@@ -97,7 +97,8 @@ class MVSModule(L.LightningModule):
         terms = self.loss_fn(output, batch["depth"], batch["mask"])
         total = terms["total"]
         if not torch.isfinite(total):
-            return self._non_finite("loss", batch, terms)
+            self._non_finite("loss", batch, terms)
+            return None
         batch_size = batch["images"].shape[0]
         for name, value in terms.items():
             key = "train/loss" if name == "total" else f"train/loss_{name}"
@@ -144,7 +145,6 @@ class MVSModule(L.LightningModule):
             )
         warnings.warn(message + "; the batch is skipped.", stacklevel=1)
         self.skipped_batches += 1
-        return None
 
     # ------------------------------------------------------------------ validation
     def validation_step(self, batch: MVSBatch, batch_idx: int) -> None:

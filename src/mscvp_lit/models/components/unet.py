@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import torch
 import torch.nn.functional as F
@@ -63,7 +64,8 @@ class DeconvBnReLU3d(nn.Module):
         """x [B, C, ...] with its spatial axes permuted by ``order`` (the kernel is permuted alike)."""
         conv = self.conv
         weight = conv.weight if order == (2, 3, 4) else conv.weight.permute(0, 1, *order)
-        out = F.conv_transpose3d(x, weight, None, conv.stride, conv.padding, conv.output_padding)
+        padding = cast(tuple[int, int, int], conv.padding)  # always numeric here (never 'same')
+        out = F.conv_transpose3d(x, weight, None, conv.stride, padding, conv.output_padding)
         return _bn_relu(self.bn, out)
 
 
