@@ -1,14 +1,14 @@
 # Built-in synthetic scenes (default): textured primitives with exact depth, DTU-like cameras (mm,
 # depth range 425..1065) and 7 lights, generated on first use into ${paths.cache_dir}/synthetic/<key>,
 # <key> naming every generation parameter (g<generator version>_seed.._<train>-<val>-<test>_..).
-# Train: 5 scenes x 10 views x 3 of the 7 lights = 150 samples at 64x48 (sized for a CPU main job;
+# Train: 5 scenes x 10 views x 3 of the 7 lights = 150 samples at 64x48, batch 1 (sized for a CPU main job;
 # set image_size=[128,160] or more for a closer look); val: 1 scene (light 3);
 # test: 2 scenes in the DTU evaluation layout, 5 views per sample, with DTU point-cloud ground truth.
 _target_: mscvp_lit.data.SyntheticDataModule
 root: ${paths.cache_dir}/synthetic
 # the generated DTU point-cloud ground truth (SyntheticDataModule.data_dir / "dtu_gt")
 dtu_gt_root: ${.root}/g1_seed${.scene_seed}_${.num_train_scenes}-${.num_val_scenes}-${.num_test_scenes}_${.num_views}v${.num_lights}l_${.image_size[0]}x${.image_size[1]}_${.layout}/dtu_gt
-batch_size: 2
+batch_size: 1
 val_batch_size: null
 test_batch_size: 1
 num_workers: 0
