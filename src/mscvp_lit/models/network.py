@@ -197,7 +197,8 @@ class PyramidMVSNet(nn.Module):
             del level_features
             logits = self._regularize(self.regularizers.select(entry.unet_role), cost)
             del cost
-            prob = torch.softmax(logits, dim=1)
+            # float32 even under bf16 autocast: near-uniform probabilities would otherwise bias the depth
+            prob = torch.softmax(logits, dim=1, dtype=torch.float32)
             depth = torch.sum(prob * hypotheses, dim=1)
             output = LevelOutput(
                 depth=depth,
