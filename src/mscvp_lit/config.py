@@ -74,15 +74,21 @@ def instantiate_node(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
     node = _get(cfg, key)
     try:
         return hydra.utils.instantiate(node, **kwargs)
-    except Exception as err:  # instantiate wraps everything; unwrap to the root cause for the message
+    except Exception as err:  # instantiate wraps everything; report the failing node and the root cause
         root: BaseException = err
         while root.__cause__ is not None:
             root = root.__cause__
-        detail = str(root).strip().splitlines()[0] if str(root).strip() else type(root).__name__
-        target = _get(cfg, f"{key}._target_")
-        raise ConfigError(
-            f"cannot build '{key}' (_target_: {target}): {type(root).__name__}: {detail}"
-        ) from err
+        lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+        full_key = next(
+            (line.split(":", 1)[1].strip() for line in lines if line.startswith("full_key:")), key
+        )
+        outer = (
+            lines[0].replace(", set env var HYDRA_FULL_ERROR=1 to see chained exception", "") if lines else ""
+        )
+        cause = str(root).strip().splitlines()[0] if str(root).strip() else type(root).__name__
+        detail = outer if root is err else f"{outer} ({type(root).__name__}: {cause})"
+        target = _get(cfg, f"{full_key}._target_") or _get(cfg, f"{key}._target_")
+        raise ConfigError(f"cannot build '{full_key}' (_target_: {target}): {detail}") from err
 
 
 def instantiate_collection(cfg: DictConfig, key: str) -> list[Any]:
