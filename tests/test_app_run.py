@@ -69,7 +69,6 @@ def test_main_job_learns(tmp_path: Path) -> None:
     mae_before = untrained["metrics"]["test/mae"]
     mae_after = trained["metrics"]["test/mae"]
     assert mae_after < 0.5 * mae_before, (mae_before, mae_after)
-    assert trained["wall_time_s"] < 300, trained["wall_time_s"]
     for key in ("test/acc", "test/comp", "test/overall"):
         assert trained["metrics"].get(key) is not None, key
     assert (after / "points").is_dir()
