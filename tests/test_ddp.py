@@ -1,4 +1,4 @@
-"""Lightning DDP on the CPU (gloo): two processes see the global batch that one process sees, and log its loss."""
+"""Lightning DDP on the CPU (gloo): two processes log the loss of the global batch that one process sees."""
 
 from __future__ import annotations
 
@@ -9,15 +9,22 @@ import pytest
 
 from helpers import run_cli
 
-# a vanishing learning rate keeps the weights fixed, so per-sample losses can be compared across runs;
-# BatchNorm normalises each single-sample batch the same way in both runs (SyncBatchNorm needs a GPU)
+# A two-sample training set (one scene, two views, one light): Lightning always shuffles training data
+# through its DistributedSampler, and with two samples the first global batch holds both whatever the
+# order. A vanishing learning rate keeps the weights fixed, and BatchNorm normalises each single-sample
+# batch the same way in both runs (SyncBatchNorm would need a GPU).
 COMMON = [
     "debug=smoke",
     "test=false",
     "trainer.limit_val_batches=0",
     "trainer.max_epochs=1",
-    "data.shuffle=false",
     "data.batch_size=1",
+    "data.num_train_scenes=1",
+    "data.num_views=2",
+    "data.train_lights=[0]",
+    "data.train_views=2",
+    "data.val_views=2",
+    "data.test_views=2",
     "model.optimizer.lr=1e-12",
     "logger=csv",
 ]
@@ -29,14 +36,11 @@ def _step_losses(run_dir: Path) -> list[float]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="open: at identical weights and samples the 2-process loss is ~1% below the 1-process mean "
-    "(316.9k vs 320.4k in the first step); the cause is not yet found",
-    strict=False,
-)
 def test_ddp_two_cpu_processes_match_one_process(tmp_path: Path) -> None:
     single = tmp_path / "single"
-    result = run_cli(*COMMON, "trainer.limit_train_batches=4", f"hydra.run.dir={single}")
+    result = run_cli(
+        *COMMON, "data.shuffle=false", "trainer.limit_train_batches=2", f"hydra.run.dir={single}"
+    )
     assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
     ddp = tmp_path / "ddp"
     result = run_cli(
@@ -44,17 +48,14 @@ def test_ddp_two_cpu_processes_match_one_process(tmp_path: Path) -> None:
         "trainer=ddp",
         "trainer.accelerator=cpu",
         "trainer.devices=2",
-        "trainer.limit_train_batches=2",
+        "trainer.limit_train_batches=1",
         f"hydra.run.dir={ddp}",
         timeout=900,
     )
     assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
     per_sample, per_global_batch = _step_losses(single), _step_losses(ddp)
-    assert len(per_sample) == 4 and len(per_global_batch) == 2
-    # the distributed sampler gives rank r the samples r, r + 2, ...: step k covers samples 2k and 2k + 1
-    for k in range(2):
-        expected = (per_sample[2 * k] + per_sample[2 * k + 1]) / 2
-        assert per_global_batch[k] == pytest.approx(expected, rel=1e-4)
-    assert per_sample[0] != pytest.approx(per_sample[1], rel=1e-3), (
+    assert len(per_sample) == 2 and len(per_global_batch) == 1
+    assert per_sample[0] != pytest.approx(per_sample[1], rel=1e-4), (
         "samples must differ for the check to bite"
     )
+    assert per_global_batch[0] == pytest.approx(sum(per_sample) / 2, rel=1e-4)
