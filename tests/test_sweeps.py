@@ -136,7 +136,6 @@ def test_table4_sweep_launches_its_ten_jobs_in_order(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- real sweeps
 
 
-@pytest.mark.slow
 def test_table3_smoke_sweep_fills_all_six_rows(tmp_path: Path) -> None:
     """``-m table=table3 debug=smoke``: six jobs in the paper's order, collected into six rows."""
     sweep_dir = tmp_path / "table3"
