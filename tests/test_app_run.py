@@ -72,3 +72,19 @@ def test_main_job_learns(tmp_path: Path) -> None:
     for key in ("test/acc", "test/comp", "test/overall"):
         assert trained["metrics"].get(key) is not None, key
     assert (after / "points").is_dir()
+
+
+def test_bf16_mixed_precision_gives_finite_outputs(tmp_path: Path) -> None:
+    """``trainer.precision=bf16-mixed`` (CPU autocast here; 16-mixed needs a GPU, see scripts/gpu_check.sh)."""
+    run_dir = tmp_path / "bf16"
+    metrics = _assert_ok(
+        run_cli(
+            "debug=smoke",
+            "trainer.precision=bf16-mixed",
+            "trainer.limit_train_batches=2",
+            f"hydra.run.dir={run_dir}",
+        ),
+        run_dir,
+    )
+    for key in ("test/mae", "test/rmse"):
+        assert metrics["metrics"][key] is not None and math.isfinite(metrics["metrics"][key]), key
