@@ -117,12 +117,10 @@ def _run_train_fixture(name: str) -> None:
             assert torch.allclose(state[key], value, rtol=1e-3, atol=1e-4), key
 
 
-@pytest.mark.slow
 def test_cvp_train_fixture() -> None:
     _run_train_fixture("cvp_mvsnet_train")
 
 
-@pytest.mark.slow
 def test_mscvp_train_fixture() -> None:
     _run_train_fixture("mscvp_mvsnet_train")
 
@@ -199,9 +197,7 @@ def test_convert_rejects_bad_input(tmp_path: Path) -> None:
     assert not (tmp_path / "o.ckpt").exists()
 
 
-@pytest.mark.parametrize(
-    "net_config", [pytest.param("cvp_official", marks=pytest.mark.slow), "mscvp_official"]
-)
+@pytest.mark.parametrize("net_config", ["cvp_official", "mscvp_official"])
 def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> None:
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
