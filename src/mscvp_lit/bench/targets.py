@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from torch import Tensor, nn
 
 from mscvp_lit.bench.network import build_net, find_feature_extractor
+from mscvp_lit.models.batch_forward import forward_batch
 from mscvp_lit.types import MVSBatch
 
 # mode -> model/net config option: "default" is the paper's final model the app trains by default,
@@ -29,15 +30,7 @@ class ForwardTarget:
 
 def _pyramid_target(net: nn.Module, description: str) -> ForwardTarget:
     def depth(batch: MVSBatch, num_levels: int) -> Tensor:
-        output = net(
-            batch["images"],
-            batch["intrinsics"],
-            batch["extrinsics"],
-            batch["depth_min"],
-            batch["depth_max"],
-            num_levels=num_levels,
-        )
-        return output["depth"]
+        return forward_batch(net, batch, num_levels)["depth"]
 
     return ForwardTarget(net, depth, find_feature_extractor(net), description)
 

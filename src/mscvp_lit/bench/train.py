@@ -18,6 +18,7 @@ from mscvp_lit.bench.measure import (
     start_memory_window,
 )
 from mscvp_lit.bench.network import compose_main
+from mscvp_lit.models.batch_forward import forward_batch
 
 
 @dataclass(frozen=True)
@@ -52,13 +53,7 @@ def run_train_step(spec: TrainSpec, options: RunOptions) -> dict[str, Any]:
     def step() -> float:
         optimizer.zero_grad(set_to_none=True)
         with autocast_context(device, dtype):
-            output = net(
-                batch["images"],
-                batch["intrinsics"],
-                batch["extrinsics"],
-                batch["depth_min"],
-                batch["depth_max"],
-            )
+            output = forward_batch(net, batch)
             terms = loss_fn(output, batch["depth"], batch["mask"])
         terms["total"].backward()
         optimizer.step()

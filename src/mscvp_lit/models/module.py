@@ -18,6 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from mscvp_lit.metrics import PyramidDepthMetrics
+from mscvp_lit.models.batch_forward import forward_batch
 from mscvp_lit.types import MVSBatch, NetworkOutput
 
 
@@ -82,14 +83,7 @@ class MVSModule(L.LightningModule):
 
     # ------------------------------------------------------------------ forward
     def forward(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
-        return self.net(
-            batch["images"],
-            batch["intrinsics"],
-            batch["extrinsics"],
-            batch["depth_min"],
-            batch["depth_max"],
-            num_levels=num_levels,
-        )
+        return forward_batch(self.net, batch, num_levels)
 
     # ------------------------------------------------------------------ training
     def training_step(self, batch: MVSBatch, batch_idx: int) -> Tensor | None:
