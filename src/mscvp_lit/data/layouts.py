@@ -40,7 +40,20 @@ class Layout(ABC):
         return f"{type(self).__name__}({self.root})"
 
 
-class DTUTrainLayout(Layout):
+class _DTUCamerasLayout(Layout):
+    """What both DTU layouts share: one ``Cameras/`` folder for every scan and ``rect_*`` image names."""
+
+    def pair_file(self, scan: str) -> Path:
+        return self.root / "Cameras" / "pair.txt"
+
+    def camera_file(self, scan: str, view: int) -> Path:
+        return self.root / "Cameras" / f"{view:08d}_cam.txt"
+
+    def image_file(self, scan: str, view: int, light: int | None) -> Path:
+        return self.scan_dir(scan) / f"rect_{view + 1:03d}_{light}_r5000.png"
+
+
+class DTUTrainLayout(_DTUCamerasLayout):
     """CVP-MVSNet ``dtu-train-128``: ``Cameras/{v:08d}_cam.txt`` (K at 160x128), ``Cameras/pair.txt``,
     ``Rectified/{scan}_train/rect_{v+1:03d}_{light}_r5000.png``, ``Depths/{scan}_train/depth_map_{v:04d}.pfm``."""
 
@@ -52,20 +65,11 @@ class DTUTrainLayout(Layout):
     def scan_dir(self, scan: str) -> Path:
         return self.root / "Rectified" / f"{scan}_train"
 
-    def pair_file(self, scan: str) -> Path:
-        return self.root / "Cameras" / "pair.txt"
-
-    def camera_file(self, scan: str, view: int) -> Path:
-        return self.root / "Cameras" / f"{view:08d}_cam.txt"
-
-    def image_file(self, scan: str, view: int, light: int | None) -> Path:
-        return self.scan_dir(scan) / f"rect_{view + 1:03d}_{light}_r5000.png"
-
     def depth_file(self, scan: str, view: int) -> Path | None:
         return self.root / "Depths" / f"{scan}_train" / f"depth_map_{view:04d}.pfm"
 
 
-class DTUTestLayout(Layout):
+class DTUTestLayout(_DTUCamerasLayout):
     """CVP-MVSNet ``dtu-test-1200``: ``Cameras/{v:08d}_cam.txt`` (K at 1600x1200), ``Cameras/pair.txt``,
     ``Rectified/{scan}/rect_{v+1:03d}_{light}_r5000.png`` (light 3). Optional ground-truth depth in
     ``Depths/{scan}/depth_map_{v:04d}.pfm`` is used when that folder exists."""
@@ -75,15 +79,6 @@ class DTUTestLayout(Layout):
 
     def scan_dir(self, scan: str) -> Path:
         return self.root / "Rectified" / scan
-
-    def pair_file(self, scan: str) -> Path:
-        return self.root / "Cameras" / "pair.txt"
-
-    def camera_file(self, scan: str, view: int) -> Path:
-        return self.root / "Cameras" / f"{view:08d}_cam.txt"
-
-    def image_file(self, scan: str, view: int, light: int | None) -> Path:
-        return self.scan_dir(scan) / f"rect_{view + 1:03d}_{light}_r5000.png"
 
     def depth_file(self, scan: str, view: int) -> Path | None:
         folder = self.root / "Depths" / scan
