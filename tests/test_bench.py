@@ -14,6 +14,7 @@ import torch
 from mscvp_lit.bench import cli
 from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_forward
 from mscvp_lit.bench.inputs import DTU_DEPTH_MAX, DTU_DEPTH_MIN, SCENE_DISTANCE, dtu_like_batch, project
+from mscvp_lit.bench.machine import GemmSpec, run_gemm_peak
 from mscvp_lit.bench.pointclouds import nearest_sources, plane_depths
 from mscvp_lit.bench.registry import RECORDS, Record, select_records
 from mscvp_lit.bench.report import RecordError, read_records, validate_record, write_records
@@ -223,3 +224,29 @@ def test_tiny_forward_record_on_cuda_reports_cuda_peak_memory() -> None:
     assert record["peak_mem_kind"] == "cuda" and record["peak_mem_bytes"] > 0
     assert record["seconds"] > 0 and record["flops"] > 0
     assert record["depth_dev_vs_fp32_mm_median"] >= 0.0
+
+
+def test_bf16_forward_record_uses_the_network_option_and_reports_its_deviation() -> None:
+    spec = ForwardSpec(24, 32, views=3, levels=3, dtype="bfloat16", compare_to_float32=True)
+    record = run_forward(spec, RunOptions(repeat=1))
+    assert record["inference_dtype"] == "bfloat16" and record["memory_format"] == "channels_last"
+    # bf16 really ran (the depth moved), and stayed within the 0.5 mm target of the issue
+    assert record["depth_dev_vs_fp32_mm_max"] > 0
+    assert record["depth_dev_vs_fp32_mm_median"] < 0.5
+    assert record["per_stage"]["feature"]["flops"] > 0
+
+
+def test_forward_record_applies_network_overrides() -> None:
+    spec = ForwardSpec(24, 32, views=3, levels=3, net_overrides=("model.net.memory_format=contiguous",))
+    record = run_forward(spec, RunOptions(repeat=1))
+    assert record["memory_format"] == "contiguous"
+    assert record["net_overrides"] == ["model.net.memory_format=contiguous"]
+    assert "model.net.memory_format=contiguous" in record["network"]
+
+
+def test_machine_gemm_record_counts_the_matmul_flops() -> None:
+    record = run_gemm_peak(GemmSpec(size=64), RunOptions(repeat=1))
+    assert set(record["variants"]) == {"float32", "bfloat16"}
+    for variant in record["variants"].values():
+        assert variant["flops"] == 2 * 64**3 and variant["flops_per_s"] > 0
+    assert record["flops_per_s"] == record["variants"]["float32"]["flops_per_s"]

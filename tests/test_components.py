@@ -22,10 +22,9 @@ from mscvp_lit.models.components import (
     image_pyramid,
     photometric_confidence,
 )
-from mscvp_lit.models.components import unet as unet_module
 from mscvp_lit.models.components.cost_volume import VarianceCost
 from mscvp_lit.models.components.features import extract_tiled
-from mscvp_lit.models.components.unet import regularize_in_row_bands
+from mscvp_lit.models.components.unet import UNET_TILE_HALO, regularize_in_row_bands
 from mscvp_lit.types import LevelOutput
 
 
@@ -277,21 +276,51 @@ def test_tiled_feature_extraction_equals_direct_call() -> None:
     assert torch.allclose(tiled, direct, atol=1e-5)
 
 
-def test_unet_inplace_inference_path_matches(monkeypatch: pytest.MonkeyPatch) -> None:
+def _unet_with_running_stats(in_channels: int = 4) -> CostRegularizationUNet:
     torch.manual_seed(0)
-    unet = CostRegularizationUNet(4)
+    unet = CostRegularizationUNet(in_channels)
     for m in unet.modules():
         if isinstance(m, torch.nn.BatchNorm3d):
             m.running_mean.normal_(0, 0.1)
             m.running_var.uniform_(0.5, 1.5)
             m.weight.data.uniform_(0.8, 1.2)
-    unet.eval()
+            m.bias.data.uniform_(-0.1, 0.1)
+    return unet.eval()
+
+
+def test_unet_folded_batch_norm_inference_matches_eval_batch_norm() -> None:
+    unet = _unet_with_running_stats()
     volume = torch.randn(1, 4, 8, 6, 10)
+    with torch.enable_grad():  # with gradients the BatchNorm layers run as modules
+        reference = unet(volume).detach()
+    with torch.no_grad():  # without, they are folded into the convolutions
+        folded = unet(volume)
+    assert torch.allclose(folded, reference, atol=1e-5)
+
+
+@pytest.mark.parametrize("grad", [False, True])
+def test_unet_channels_last_matches_contiguous(grad: bool) -> None:
+    unet = _unet_with_running_stats()
+    volume = torch.randn(1, 4, 6, 10, 12)  # depth is not the smallest axis: no reordering
+    thin = torch.randn(1, 4, 4, 10, 12)  # the reordered path
+    with torch.set_grad_enabled(grad):
+        for vol in (volume, thin):
+            direct = unet(vol)
+            cl = unet(vol, channels_last=True)
+            assert cl.shape == direct.shape == (1, *vol.shape[2:])
+            assert torch.allclose(cl, direct, atol=1e-5)
+
+
+def test_tiled_channels_last_feature_extraction_equals_direct_call() -> None:
+    net = FeatureExtractor()
+    images = torch.rand(2, 3, 23, 17)
     with torch.no_grad():
-        reference = unet(volume)
-        monkeypatch.setattr(unet_module, "INPLACE_INFERENCE_ELEMENTS", 1)
-        inplace = unet(volume)
-    assert torch.allclose(inplace, reference, atol=1e-4)
+        direct = net(images)
+        tiled = extract_tiled(net, images, max_pixels=17 * 4, channels_last=True)
+        whole = extract_tiled(net, images, max_pixels=None, channels_last=True)
+    assert tiled.is_contiguous() and whole.is_contiguous()
+    assert torch.allclose(tiled, direct, atol=1e-5)
+    assert torch.allclose(whole, direct, atol=1e-5)
 
 
 def test_unet_row_bands_equal_direct_call() -> None:
@@ -303,3 +332,17 @@ def test_unet_row_bands_equal_direct_call() -> None:
         banded = regularize_in_row_bands(unet, volume, max_elements=16 * 4 * 6 * 88)
     assert banded.shape == direct.shape
     assert torch.allclose(banded, direct, atol=1e-5)
+
+
+def test_unet_halo_covers_the_receptive_field() -> None:
+    """A change in one input row reaches fewer output rows each side than the row bands' halo."""
+    torch.manual_seed(0)
+    unet = CostRegularizationUNet(4).eval()
+    volume = torch.randn(1, 4, 4, 96, 8)
+    changed = volume.clone()
+    changed[:, :, :, 48] += 10.0
+    with torch.no_grad():
+        moved = (unet(changed) - unet(volume)).abs().amax(dim=(0, 1, 3)) > 0
+    rows = moved.nonzero().flatten()
+    radius = max(48 - int(rows.min()), int(rows.max()) - 48)
+    assert 0 < radius < UNET_TILE_HALO

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 import torch
@@ -138,13 +139,14 @@ def _plan(*entries: LevelPlan) -> HypothesisPlan:
     return HypothesisPlan(list(entries))
 
 
-def _build(plan: HypothesisPlan, num_levels: int = 3) -> PyramidMVSNet:
+def _build(plan: HypothesisPlan, num_levels: int = 3, **options: Any) -> PyramidMVSNet:
     return PyramidMVSNet(
         feature=FeatureExtractor(),
         cost_volume=GroupCorrelationCost(4),
         unet=LongRangeRefineRegularizers,
         plan=plan,
         num_levels=num_levels,
+        **options,
     )
 
 
@@ -162,3 +164,59 @@ def test_constructor_validates_plan() -> None:
     net = _build(_plan(coarse, refine), num_levels=3)
     with pytest.raises(ValueError, match="num_levels=1 is smaller than the plan's 2 levels"):
         net(*_batch(), num_levels=1)
+
+
+def test_memory_formats_give_the_same_depth() -> None:
+    batch = _batch(height=32, width=40)
+    depths = {}
+    for fmt in ("contiguous", "channels_last", "auto"):
+        net = _net("mscvp", [f"model.net.memory_format={fmt}"]).eval()
+        assert net.uses_channels_last(torch.device("cpu")) == (fmt != "contiguous")
+        with torch.no_grad():
+            depths[fmt] = net(*batch)["depth"]
+    assert torch.allclose(depths["channels_last"], depths["contiguous"], atol=1e-3)
+    assert torch.equal(depths["auto"], depths["channels_last"])
+
+
+def test_bf16_inference_dtype_stays_close_to_float32_and_returns_float32() -> None:
+    batch = _batch(height=32, width=40)
+    net = _net("mscvp").eval()
+    with torch.no_grad():
+        reference = net(*batch)
+        net.inference_dtype = torch.bfloat16
+        reduced = net(*batch)
+    assert reduced["depth"].dtype == reduced["levels"][0]["prob"].dtype == torch.float32
+    assert reduced["levels"][0]["logits"].dtype == torch.bfloat16  # the UNets did run in bf16
+    deviation = (reduced["depth"] - reference["depth"]).abs()
+    assert deviation.max() > 0 and deviation.median() < 0.5  # mm, on a 400 mm range
+    # with gradients (training) the option does nothing: precision is the trainer's
+    with torch.enable_grad():
+        trained = net(*batch)
+    assert trained["levels"][0]["logits"].dtype == torch.float32
+
+
+def test_network_options_are_validated() -> None:
+    plan = _plan(LevelPlan(UniformFullRange(48), unet="long_range"))
+    with pytest.raises(ValueError, match=r"memory_format must be one of .* got 'nhwc'"):
+        _build(plan, memory_format="nhwc")
+    with pytest.raises(ValueError, match=r"inference_dtype must be one of .* got 'int8'"):
+        _build(plan, inference_dtype="int8")
+
+
+def test_warping_geometry_ignores_an_ambient_bf16_autocast() -> None:
+    """Under autocast the sampling grid is still computed in float32 (bf16 would shift it by pixels)."""
+    height, width = 300, 400  # coordinates above 256 are not integers in bf16
+    _, intrinsics, extrinsics, _, _ = _batch(views=2, height=height, width=width)
+    angle = torch.tensor(0.05)
+    extrinsics[:, 1, 0, 0] = extrinsics[:, 1, 2, 2] = torch.cos(angle)
+    extrinsics[:, 1, 0, 2] = torch.sin(angle)
+    extrinsics[:, 1, 2, 0] = -torch.sin(angle)
+    net = _net("mscvp").eval()
+    args = (intrinsics[:, 0], extrinsics[:, 0], intrinsics[:, 1:], extrinsics[:, 1:])
+    features = torch.rand(1, 1, 2, height, width)
+    planes = torch.linspace(400.0, 800.0, 3, dtype=torch.float64).view(1, 3, 1, 1)
+    with torch.no_grad():
+        reference = net.warping(features, *net.warping.projection(*args), planes)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            warped = net.warping(features, *net.warping.projection(*args), planes)
+    assert torch.allclose(warped.float(), reference, atol=1e-5)

@@ -12,8 +12,12 @@ defaults:
 _target_: mscvp_lit.models.network.PyramidMVSNet
 num_levels: 3
 auf_stage: 1
-max_warp_elements: 67108864
+max_warp_elements: 4194304
 # without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
-max_feature_pixels: 524288
+max_feature_pixels: 262144
 # in inference, regularise in bands of rows so that the widest UNet activation holds at most this many elements
-max_unet_elements: 67108864
+max_unet_elements: 33554432
+# the official NCHW / NCDHW layouts, so that converted checkpoints round as the official code does
+memory_format: contiguous
+# bfloat16 / float16: the learned layers run under autocast in inference (geometry and softmax stay float32)
+inference_dtype: null

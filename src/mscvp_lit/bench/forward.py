@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,6 +21,7 @@ from mscvp_lit.bench.measure import (
 )
 from mscvp_lit.bench.targets import ForwardTarget, build_target
 from mscvp_lit.models.components.features import image_pyramid
+from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.types import MVSBatch
 
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
@@ -36,8 +39,9 @@ class ForwardSpec:
     dtype: str = "float32"
     warmup: bool = True
     compare_to_float32: bool = False
-    channels_last: bool = False
-    # time the feature extractor on its own as well (doubles that stage's work)
+    # extra Hydra overrides of the network config, e.g. ("model.net.memory_format=contiguous",)
+    net_overrides: tuple[str, ...] = ()
+    # time the feature stage on its own as well (doubles that stage's work)
     per_stage: bool = True
 
 
@@ -100,11 +104,14 @@ FEATURE_VARIANTS = {
     "bf16_autocast_nchw": (torch.bfloat16, False, False),
     "bf16_autocast_channels_last": (torch.bfloat16, True, False),
 }
+# the network's own feature stage (``extract_features``: bands, its memory format), per inference dtype
+NETWORK_FEATURE_VARIANTS = {"network_fp32": torch.float32, "network_bf16": torch.bfloat16}
 
 
 def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
     """The default network's feature extractor alone on ``spec``'s inputs: fp32 / bf16 autocast, NCHW /
-    channels-last, one view per call or all views at once (as the network calls it).
+    channels-last, one view per call or all views at once, and the network's own feature stage
+    (``network_*``: bands of ``max_feature_pixels``, its memory format, fp32 or bf16 inference dtype).
 
     ``seconds``, ``flops`` and ``flops_per_s`` are those of fp32 NCHW; ``variants`` holds every variant
     with its own peak memory; ``peak_mem_bytes`` is the largest of them.
@@ -126,6 +133,12 @@ def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, An
         variants[name] = feature_stage(
             module, batch, spec.levels, device, dtype, options.repeat, spec.warmup, channels_last, batched
         )
+    net = pyramid_network(target.module).to(device).eval()
+    for name, dtype in NETWORK_FEATURE_VARIANTS.items():
+        with inference_dtype(net, dtype):
+            variants[name] = network_feature_stage(
+                net, batch, spec.levels, device, options.repeat, spec.warmup
+            )
     peak = max(v["peak_mem_bytes"] for v in variants.values())
     peak_kind = "cuda" if device.type == "cuda" else "rss"
     fp32 = variants["fp32_nchw"]
@@ -148,25 +161,71 @@ def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, An
     }
 
 
+def pyramid_network(module: nn.Module) -> PyramidMVSNet:
+    """The ``PyramidMVSNet`` a benchmarked module is or wraps (``compat.OfficialModel`` wraps one)."""
+    for candidate in module.modules():
+        if isinstance(candidate, PyramidMVSNet):
+            return candidate
+    raise RuntimeError(f"{type(module).__name__} contains no PyramidMVSNet")
+
+
+@contextlib.contextmanager
+def inference_dtype(net: PyramidMVSNet, dtype: torch.dtype) -> Iterator[None]:
+    """Run ``net`` with ``inference_dtype`` = ``dtype`` (float32: none) inside the block."""
+    saved = net.inference_dtype
+    net.inference_dtype = None if dtype == torch.float32 else dtype
+    try:
+        yield
+    finally:
+        net.inference_dtype = saved
+
+
+def network_feature_stage(
+    net: PyramidMVSNet, batch: MVSBatch, levels: int, device: torch.device, repeat: int, warmup: bool
+) -> dict[str, Any]:
+    """Time and count ``net.extract_features`` alone: the forward's feature stage as it runs there (all
+    views, every level, in bands, in the network's memory format and inference dtype)."""
+    images = batch["images"].flatten(0, 1)
+
+    def run() -> None:
+        with torch.no_grad():
+            net.extract_features(images, levels)
+
+    start_memory_window(device)
+    runs = measure_runs(run, device, repeat, warmup)
+    peak, _kind = memory_window_peak(device)
+    return {
+        "seconds": runs.seconds,
+        "cpu_seconds": runs.cpu_seconds,
+        "flops": runs.flops,
+        "flops_per_s": flops_per_second(runs.flops, runs.seconds),
+        "peak_mem_bytes": peak,
+    }
+
+
 def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
-    """Measure ``spec`` and return the record fields (without the name)."""
+    """Measure ``spec`` and return the record fields (without the name).
+
+    A reduced ``dtype`` runs through the network's own ``inference_dtype`` option (autocast around the
+    learned layers, geometry and softmax in float32), as ``model.net.inference_dtype`` would.
+    """
     device = torch.device(options.device)
     dtype = DTYPES[spec.dtype]
     torch.manual_seed(options.seed)
-    target: ForwardTarget = build_target(spec.mode, spec.views, spec.levels)
-    net = target.module.to(device).eval()
-    if spec.channels_last:
-        net = net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+    target: ForwardTarget = build_target(spec.mode, spec.views, spec.levels, spec.net_overrides)
+    module = target.module.to(device).eval()
+    net = pyramid_network(module)
     batch = dtu_like_batch(
         spec.height, spec.width, spec.views, batch_size=1, seed=options.seed, device=device
     )
 
     def forward() -> Tensor:
-        with torch.no_grad(), autocast_context(device, dtype):
+        with torch.no_grad():
             return target.depth(batch, spec.levels)
 
     baseline = start_memory_window(device)
-    runs = measure_runs(forward, device, options.repeat, spec.warmup)
+    with inference_dtype(net, dtype):
+        runs = measure_runs(forward, device, options.repeat, spec.warmup)
     flops, depth = runs.flops, runs.result
     peak, peak_kind = memory_window_peak(device)
     record: dict[str, Any] = {
@@ -186,13 +245,15 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
         "levels": spec.levels,
         "mode": spec.mode,
         "network": target.description,
+        "net_overrides": list(spec.net_overrides),
+        "memory_format": "channels_last" if net.uses_channels_last(device) else "contiguous",
+        "inference_dtype": spec.dtype,
         "warmup": spec.warmup,
-        "channels_last": spec.channels_last,
         "unit": "seconds per reference view",
     }
-    feature = target.feature
-    if feature is not None and spec.per_stage:
-        stage = feature_stage(feature, batch, spec.levels, device, dtype, options.repeat, spec.warmup)
+    if spec.per_stage:
+        with inference_dtype(net, dtype):
+            stage = network_feature_stage(net, batch, spec.levels, device, options.repeat, spec.warmup)
         rest_seconds = max(record["seconds"] - stage["seconds"], 0.0)
         rest_flops = None if flops is None else flops - stage["flops"]
         record["per_stage"] = {
@@ -205,7 +266,8 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
             },
         }
     if spec.compare_to_float32 and dtype != torch.float32:
-        record.update(_deviation_from_float32(target, batch, spec.levels, depth))
+        with inference_dtype(net, torch.float32):
+            record.update(_deviation_from_float32(target, batch, spec.levels, depth))
     return record
 
 

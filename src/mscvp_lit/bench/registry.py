@@ -13,6 +13,7 @@ from typing import Any
 
 from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_forward
 from mscvp_lit.bench.loader import LoaderSpec, run_loader
+from mscvp_lit.bench.machine import GemmSpec, run_gemm_peak
 from mscvp_lit.bench.pointclouds import EvalSpec, FusionSpec, run_dtu_eval, run_fusion
 from mscvp_lit.bench.train import TrainSpec, run_train_step
 
@@ -41,10 +42,17 @@ def _train(name: str, spec: TrainSpec) -> Record:
 
 
 RECORDS: tuple[Record, ...] = (
+    # the machine's dense-matmul FLOP/s: the ceiling the convolution-bound records are read against
+    Record("machine_gemm_peak", lambda options: run_gemm_peak(GemmSpec(), options)),
     _forward("forward_320x256_v5_l3_default", ForwardSpec(256, 320, views=5, levels=3)),
     _forward("forward_640x512_v5_l4_default", ForwardSpec(512, 640, views=5, levels=4)),
     _forward("forward_640x512_v5_l4_faithful", ForwardSpec(512, 640, views=5, levels=4, mode="faithful")),
     _forward("forward_640x512_v5_l4_cvp", ForwardSpec(512, 640, views=5, levels=4, mode="cvp")),
+    # the default model with NCHW / NCDHW activations: what channels-last (the CPU default) gains
+    _forward(
+        "forward_640x512_v5_l4_default_contiguous",
+        ForwardSpec(512, 640, views=5, levels=4, net_overrides=("model.net.memory_format=contiguous",)),
+    ),
     _forward(
         "forward_640x512_v5_l4_default_bf16",
         ForwardSpec(512, 640, views=5, levels=4, dtype="bfloat16", compare_to_float32=True),
@@ -65,6 +73,7 @@ RECORDS: tuple[Record, ...] = (
     ),
     Record("dtu_eval", lambda options: run_dtu_eval(EvalSpec(3_000_000, 2_500_000), options), "float64"),
     # tiny versions for the test suite
+    Record("selftest_machine_gemm_peak", lambda options: run_gemm_peak(GemmSpec(size=64), options)),
     _forward("selftest_forward_64x48_v3_l3_default", ForwardSpec(48, 64, views=3, levels=3)),
     _forward(
         "selftest_forward_64x48_v3_l3_default_bf16",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from torch import Tensor, nn
@@ -35,10 +35,12 @@ def _pyramid_target(net: nn.Module, description: str) -> ForwardTarget:
     return ForwardTarget(net, depth, find_feature_extractor(net), description)
 
 
-def _official_target(views: int, levels: int) -> ForwardTarget:
+def _official_target(views: int, levels: int, overrides: Sequence[str]) -> ForwardTarget:
     """``compat.OfficialModel`` (the official ``network(args)`` interface) called with official arguments."""
     from mscvp_lit.compat import OfficialModel
 
+    if overrides:
+        raise ValueError(f"the faithful model is built by compat.OfficialModel, not from config: {overrides}")
     model = OfficialModel(FAITHFUL_VARIANT, nsrc=views - 1, nscale=levels, mode="test")
 
     def depth(batch: MVSBatch, num_levels: int) -> Tensor:
@@ -62,11 +64,15 @@ def _official_target(views: int, levels: int) -> ForwardTarget:
     return ForwardTarget(model, depth, find_feature_extractor(model), description)
 
 
-def build_target(mode: str, views: int, levels: int) -> ForwardTarget:
-    """The network of ``mode`` ("default", "cvp" or "faithful") for ``views`` views and ``levels`` levels."""
+def build_target(mode: str, views: int, levels: int, overrides: Sequence[str] = ()) -> ForwardTarget:
+    """The network of ``mode`` ("default", "cvp" or "faithful") for ``views`` views and ``levels`` levels.
+
+    ``overrides`` are Hydra overrides of the network config (config-built modes only).
+    """
     if mode in NET_CONFIGS:
         name = NET_CONFIGS[mode]
-        return _pyramid_target(build_net(name), f"model/net={name}")
+        description = " ".join([f"model/net={name}", *overrides])
+        return _pyramid_target(build_net(name, overrides), description)
     if mode == "faithful":
-        return _official_target(views, levels)
+        return _official_target(views, levels, overrides)
     raise ValueError(f"unknown forward mode {mode!r}; expected one of {[*NET_CONFIGS, 'faithful']}")

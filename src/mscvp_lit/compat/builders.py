@@ -16,6 +16,9 @@ from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
 
 # the released code's hard-coded DHS3 training interval on DTU (mm): half the coarse plane spacing
 OFFICIAL_TRAIN_INTERVAL = 6.8085
+# the official code's NCHW / NCDHW layouts: the same convolution kernels, hence the same float rounding
+# (the inference limits on chunk sizes do not change results and keep their defaults)
+OFFICIAL_MEMORY_FORMAT = "contiguous"
 
 
 def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
@@ -44,7 +47,7 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
             auf=None,
             warping=HomographyWarper(align_corners=False, float64_projection=False),
             num_levels=num_levels,
-            max_warp_elements=None,
+            memory_format=OFFICIAL_MEMORY_FORMAT,
         )
     band = LevelPlan(VarianceBasedRange(32, lam=1.5, keep_valid=False), unet="long_range")
     return PyramidMVSNet(
@@ -55,5 +58,5 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
         auf=functools.partial(AUFHead, scale=5.0),
         warping=HomographyWarper(align_corners=False, float64_projection=False),
         num_levels=num_levels,
-        max_warp_elements=None,
+        memory_format=OFFICIAL_MEMORY_FORMAT,
     )

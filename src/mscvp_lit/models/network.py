@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 
 import torch
 from torch import Tensor, nn
@@ -13,10 +14,19 @@ from mscvp_lit.models.components.confidence import photometric_confidence
 from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
 from mscvp_lit.models.components.hypotheses import LevelContext
+from mscvp_lit.models.components.precision import full_precision
 from mscvp_lit.models.components.unet import RegularizerPolicy, regularize_in_row_bands
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.plan import HypothesisPlan
 from mscvp_lit.types import LevelOutput, NetworkOutput
+
+MEMORY_FORMATS = ("auto", "channels_last", "contiguous")
+INFERENCE_DTYPES: dict[str | None, torch.dtype | None] = {
+    None: None,
+    "float32": None,
+    "bfloat16": torch.bfloat16,
+    "float16": torch.float16,
+}
 
 
 class PyramidMVSNet(nn.Module):
@@ -40,6 +50,15 @@ class PyramidMVSNet(nn.Module):
         max_unet_elements: in inference (eval mode, no gradients), regularise the cost volume in bands of
             rows (with a halo, same result) so that the widest UNet activation of a band holds at most this
             many elements (None: never).
+        memory_format: layout of the 2-D and 3-D convolutions' activations: "channels_last" (NHWC /
+            NDHWC), "contiguous" (NCHW / NCDHW) or "auto" (channels-last on the CPU, where oneDNN is
+            faster with it; contiguous elsewhere). Results are the same up to float rounding.
+        inference_dtype: "bfloat16" or "float16" runs the learned layers (feature extractor, UNets, AUF
+            head) under autocast of that dtype when no gradient is needed; None or "float32": no autocast.
+            Training precision is the trainer's (``trainer.precision``).
+
+    Geometry (projections, hypotheses, sampling grids), the softmax over hypotheses, the depth
+    expectation and the confidence always run in float32 or float64, outside any autocast region.
     """
 
     def __init__(
@@ -52,11 +71,19 @@ class PyramidMVSNet(nn.Module):
         warping: HomographyWarper | None = None,
         num_levels: int = 3,
         auf_stage: int = 1,
-        max_warp_elements: int | None = 2**26,
-        max_feature_pixels: int | None = 2**19,
-        max_unet_elements: int | None = 2**26,
+        max_warp_elements: int | None = 2**22,
+        max_feature_pixels: int | None = 2**18,
+        max_unet_elements: int | None = 2**25,
+        memory_format: str = "auto",
+        inference_dtype: str | None = None,
     ) -> None:
         super().__init__()
+        if memory_format not in MEMORY_FORMATS:
+            raise ValueError(f"memory_format must be one of {MEMORY_FORMATS}, got {memory_format!r}")
+        if inference_dtype not in INFERENCE_DTYPES:
+            raise ValueError(
+                f"inference_dtype must be one of {list(INFERENCE_DTYPES)}, got {inference_dtype!r}"
+            )
         if not isinstance(plan, HypothesisPlan):
             plan = HypothesisPlan(plan)  # type: ignore[arg-type]
         if num_levels < 1:
@@ -83,6 +110,24 @@ class PyramidMVSNet(nn.Module):
         self.max_warp_elements = max_warp_elements
         self.max_feature_pixels = max_feature_pixels
         self.max_unet_elements = max_unet_elements
+        self.memory_format = memory_format
+        self.inference_dtype = INFERENCE_DTYPES[inference_dtype]
+
+    def uses_channels_last(self, device: torch.device) -> bool:
+        """Whether the convolutions run channels-last on ``device`` (``memory_format``, "auto" resolved)."""
+        if self.memory_format == "auto":
+            return device.type == "cpu"
+        return self.memory_format == "channels_last"
+
+    @contextlib.contextmanager
+    def _learned_layers(self, device: torch.device) -> Iterator[None]:
+        """Autocast to ``inference_dtype`` around the learned layers in inference (else the caller's)."""
+        dtype = self.inference_dtype
+        if dtype is None or torch.is_grad_enabled():
+            yield
+            return
+        with torch.autocast(device.type, dtype=dtype):
+            yield
 
     def _check_inputs(
         self, images: Tensor, intrinsics: Tensor, extrinsics: Tensor, depth_min: Tensor
@@ -128,9 +173,32 @@ class PyramidMVSNet(nn.Module):
 
     def _regularize(self, unet: nn.Module, cost: Tensor) -> Tensor:
         """Logits [B, D, h, w]; in row bands at inference when the volume is large."""
-        if self.training or torch.is_grad_enabled() or self.max_unet_elements is None:
-            return unet(cost)
-        return regularize_in_row_bands(unet, cost, self.max_unet_elements)
+        channels_last = self.uses_channels_last(cost.device)
+        with self._learned_layers(cost.device):
+            if self.training or torch.is_grad_enabled() or self.max_unet_elements is None:
+                return unet(cost, channels_last=channels_last)
+            return regularize_in_row_bands(unet, cost, self.max_unet_elements, channels_last=channels_last)
+
+    def extract_features(self, images: Tensor, num_levels: int) -> list[Tensor]:
+        """Features of every pyramid level, finest first, as the forward computes them.
+
+        Without gradients the extractor runs in bands of ``max_feature_pixels``, in the configured memory
+        format and under ``inference_dtype`` autocast; the features come back float32 (warping samples
+        them with a float32 grid, as autocast does for ``grid_sample``).
+
+        Args:
+            images: [N, 3, H, W] (all views of all samples).
+        Returns:
+            num_levels tensors [N, C, H_l, W_l], contiguous float32.
+        """
+        tile = None if torch.is_grad_enabled() else self.max_feature_pixels
+        channels_last = self.uses_channels_last(images.device)
+        features = []
+        for level_images in image_pyramid(images, num_levels):
+            with self._learned_layers(images.device):
+                feat = extract_tiled(self.feature, level_images, tile, channels_last)
+            features.append(feat.float())
+        return features
 
     def forward(
         self,
@@ -160,13 +228,10 @@ class PyramidMVSNet(nn.Module):
             )
         batch, views, _, height, width = images.shape
         sizes = pyramid_sizes(height, width, num_levels)
-        pyramid = image_pyramid(images.flatten(0, 1), num_levels)
-        features: list[Tensor | None] = []
-        tile = None if torch.is_grad_enabled() else self.max_feature_pixels
-        for level_images in pyramid:
-            feat = extract_tiled(self.feature, level_images, tile)
-            features.append(feat.view(batch, views, *feat.shape[1:]))
-        del pyramid
+        features: list[Tensor | None] = [
+            feat.view(batch, views, *feat.shape[1:])
+            for feat in self.extract_features(images.flatten(0, 1), num_levels)
+        ]
 
         levels: list[LevelOutput] = []
         previous: LevelOutput | None = None
@@ -186,10 +251,11 @@ class PyramidMVSNet(nn.Module):
                 src_extrinsics=extrinsics[:, 1:],
             )
             entry = self.plan.entry(stage)
-            hypotheses = entry.strategy(ctx)
-            rot, trans = self.warping.projection(
-                k_level[:, 0], extrinsics[:, 0], k_level[:, 1:], extrinsics[:, 1:]
-            )
+            with full_precision(images.device):
+                hypotheses = entry.strategy(ctx)
+                rot, trans = self.warping.projection(
+                    k_level[:, 0], extrinsics[:, 0], k_level[:, 1:], extrinsics[:, 1:]
+                )
             level_features = features[level]
             assert level_features is not None
             features[level] = None
@@ -208,7 +274,8 @@ class PyramidMVSNet(nn.Module):
                 strategy=entry.strategy.name,
             )
             if self.auf is not None and stage == self.auf_stage:
-                output["auf_confidence"], output["auf_sigma"] = self.auf(logits)
+                with self._learned_layers(logits.device):
+                    output["auf_confidence"], output["auf_sigma"] = self.auf(logits)
             levels.append(output)
             previous = output
         confidence = photometric_confidence(levels[-1]["prob"])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 
+import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
@@ -27,7 +28,8 @@ def image_pyramid(images: Tensor, num_levels: int) -> list[Tensor]:
 class FeatureExtractor(nn.Module):
     """Nine 3x3 convolutions (stride 1, padding 1, bias), each followed by LeakyReLU(0.1).
 
-    Channels 3-64-64-64-32-32-32-16-16-16, no normalisation. Applied to every pyramid level.
+    Channels 3-64-64-64-32-32-32-16-16-16, no normalisation. Applied to every pyramid level. The
+    activations work in place (a convolution's backward needs its input, not its output).
     """
 
     def __init__(
@@ -43,7 +45,7 @@ class FeatureExtractor(nn.Module):
         for c_in, c_out in itertools.pairwise(channels):
             layers += [
                 nn.Conv2d(c_in, c_out, 3, stride=1, padding=1, bias=True),
-                nn.LeakyReLU(negative_slope),
+                nn.LeakyReLU(negative_slope, inplace=True),
             ]
         self.layers = nn.Sequential(*layers)
         self.out_channels = channels[-1]
@@ -51,24 +53,34 @@ class FeatureExtractor(nn.Module):
         self.receptive_radius = len(channels) - 1
 
     def forward(self, images: Tensor) -> Tensor:
-        """[N, 3, h, w] -> [N, C, h, w]."""
+        """[N, 3, h, w] -> [N, C, h, w] (in the memory format of ``images``)."""
         return self.layers(images)
 
 
-def extract_tiled(extractor: FeatureExtractor, images: Tensor, max_pixels: int | None) -> Tensor:
+def extract_tiled(
+    extractor: FeatureExtractor, images: Tensor, max_pixels: int | None, channels_last: bool = False
+) -> Tensor:
     """``extractor(images)`` one image and one band of rows at a time, for inference on large images.
 
     Bands overlap by the extractor's receptive radius, so the result equals the direct call (zero
-    padding applies only at the true image border). Used when no gradient is needed.
+    padding applies only at the true image border). Used when no gradient is needed. Bands of about
+    64 K pixels keep a band's activations in the CPU caches across the nine layers.
 
     Args:
         images: [N, 3, h, w]; max_pixels: pixels per call (None: one call for everything).
+        channels_last: run the convolutions on NHWC copies (faster with oneDNN on the CPU).
     Returns:
-        [N, C, h, w].
+        [N, C, h, w], contiguous.
     """
+
+    def run(batch: Tensor) -> Tensor:
+        if channels_last:
+            batch = batch.contiguous(memory_format=torch.channels_last)
+        return extractor(batch)
+
     count, _, height, width = images.shape
     if max_pixels is None or count * height * width <= max_pixels:
-        return extractor(images)
+        return run(images).contiguous()
     rows = max(1, max_pixels // width)
     halo = extractor.receptive_radius
     out: Tensor | None = None
@@ -76,7 +88,7 @@ def extract_tiled(extractor: FeatureExtractor, images: Tensor, max_pixels: int |
         for start in range(0, height, rows):
             stop = min(start + rows, height)
             lo, hi = max(0, start - halo), min(height, stop + halo)
-            band = extractor(images[index : index + 1, :, lo:hi])
+            band = run(images[index : index + 1, :, lo:hi])
             if out is None:
                 out = band.new_empty(count, band.shape[1], height, width)
             out[index, :, start:stop] = band[0, :, start - lo : stop - lo]

@@ -10,22 +10,22 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 UNET_ROLES = ("long_range", "refine")
-# volumes at least this large are normalised in place in inference (eval mode, no gradients)
-INPLACE_INFERENCE_ELEMENTS = 2**24
 
 
-def _bn_relu(bn: nn.BatchNorm3d, x: Tensor) -> Tensor:
-    """BatchNorm + ReLU; in place for large volumes at inference to halve the peak memory."""
-    if bn.training or torch.is_grad_enabled() or x.numel() < INPLACE_INFERENCE_ELEMENTS:
-        return F.relu(bn(x), inplace=True)
+def _folds_batch_norm(bn: nn.BatchNorm3d) -> bool:
+    """In inference (eval mode, no gradients) the BatchNorm is folded into the convolution before it."""
+    return not bn.training and not torch.is_grad_enabled() and bn.running_var is not None
+
+
+def _folded_batch_norm(bn: nn.BatchNorm3d) -> tuple[Tensor, Tensor]:
+    """(scale [C], shift [C]) with ``bn(x) == x * scale + shift`` in eval mode."""
     assert bn.running_mean is not None and bn.running_var is not None
     scale = torch.rsqrt(bn.running_var + bn.eps)
     shift = -bn.running_mean * scale
     if bn.affine:
         scale = scale * bn.weight
         shift = shift * bn.weight + bn.bias
-    view = (1, -1, 1, 1, 1)
-    return x.mul_(scale.view(view)).add_(shift.view(view)).relu_()
+    return scale, shift
 
 
 def _add_skip(skip: Tensor, x: Tensor) -> Tensor:
@@ -36,7 +36,7 @@ def _add_skip(skip: Tensor, x: Tensor) -> Tensor:
 
 
 class ConvBnReLU3d(nn.Module):
-    """Conv3d 3x3x3 (no bias) + BatchNorm3d + ReLU."""
+    """Conv3d 3x3x3 (no bias) + BatchNorm3d + ReLU (the BatchNorm folded into the kernel in inference)."""
 
     def __init__(self, c_in: int, c_out: int, stride: int = 1) -> None:
         super().__init__()
@@ -47,11 +47,15 @@ class ConvBnReLU3d(nn.Module):
         """x [B, C, ...] with its spatial axes permuted by ``order`` (the kernel is permuted alike)."""
         conv = self.conv
         weight = conv.weight if order == (2, 3, 4) else conv.weight.permute(0, 1, *order)
-        return _bn_relu(self.bn, F.conv3d(x, weight, None, conv.stride, conv.padding))
+        if _folds_batch_norm(self.bn):
+            scale, shift = _folded_batch_norm(self.bn)
+            weight = weight * scale.view(-1, 1, 1, 1, 1)
+            return F.conv3d(x, weight, shift, conv.stride, conv.padding).relu_()
+        return F.relu(self.bn(F.conv3d(x, weight, None, conv.stride, conv.padding)), inplace=True)
 
 
 class DeconvBnReLU3d(nn.Module):
-    """ConvTranspose3d 3x3x3 (no bias, padding 1) + BatchNorm3d + ReLU."""
+    """ConvTranspose3d 3x3x3 (no bias, padding 1) + BatchNorm3d + ReLU (BatchNorm folded in inference)."""
 
     def __init__(self, c_in: int, c_out: int, stride: int) -> None:
         super().__init__()
@@ -65,8 +69,13 @@ class DeconvBnReLU3d(nn.Module):
         conv = self.conv
         weight = conv.weight if order == (2, 3, 4) else conv.weight.permute(0, 1, *order)
         padding = cast(tuple[int, int, int], conv.padding)  # always numeric here (never 'same')
+        if _folds_batch_norm(self.bn):
+            scale, shift = _folded_batch_norm(self.bn)
+            weight = weight * scale.view(1, -1, 1, 1, 1)  # transposed kernels are [in, out, k, k, k]
+            out = F.conv_transpose3d(x, weight, shift, conv.stride, padding, conv.output_padding)
+            return out.relu_()
         out = F.conv_transpose3d(x, weight, None, conv.stride, padding, conv.output_padding)
-        return _bn_relu(self.bn, out)
+        return F.relu(self.bn(out), inplace=True)
 
 
 def _fast_axis_order(spatial: tuple[int, ...]) -> tuple[int, int, int]:
@@ -95,7 +104,8 @@ class CostRegularizationUNet(nn.Module):
         self.dec0 = DeconvBnReLU3d(32, 16, stride=2)
         self.head = nn.Conv3d(16, 1, 3, stride=1, padding=1, bias=True)
 
-    def forward(self, volume: Tensor) -> Tensor:
+    def forward(self, volume: Tensor, channels_last: bool = False) -> Tensor:
+        """[B, C, D, h, w] -> [B, D, h, w]; ``channels_last`` runs the layers on NDHWC activations."""
         depth, height, width = volume.shape[-3:]
         pad = (0, width % 2, 0, height % 2, 0, depth % 2)
         if any(pad):
@@ -104,7 +114,8 @@ class CostRegularizationUNet(nn.Module):
         # processed with its spatial axes permuted; putting the smallest axis last lets the CPU use its
         # fast convolution kernels for batch-1 volumes with few depth planes
         order = _fast_axis_order(tuple(volume.shape[-3:]))
-        x = volume if order == (2, 3, 4) else volume.permute(0, 1, *order).contiguous()
+        x = volume if order == (2, 3, 4) else volume.permute(0, 1, *order)
+        x = x.contiguous(memory_format=torch.channels_last_3d if channels_last else torch.contiguous_format)
         del volume
         for block in self.enc0:
             x = block(x, order)
@@ -125,13 +136,14 @@ class CostRegularizationUNet(nn.Module):
         return logits[:, :depth, :height, :width]
 
 
-# rows of context each side of a row band: more than the UNet's receptive radius (about 18 input rows)
-UNET_TILE_HALO = 32
+# rows of context each side of a row band: more than the UNet's receptive radius (16 rows; the test
+# test_unet_halo_covers_the_receptive_field measures it)
+UNET_TILE_HALO = 24
 
 
 @torch.no_grad()
 def regularize_in_row_bands(
-    unet: nn.Module, volume: Tensor, max_elements: int, width_channels: int = 16
+    unet: nn.Module, volume: Tensor, max_elements: int, width_channels: int = 16, channels_last: bool = False
 ) -> Tensor:
     """``unet(volume)`` over bands of rows with a halo, for inference on large volumes.
 
@@ -141,7 +153,7 @@ def regularize_in_row_bands(
     (``width_channels`` x D x rows x w) of one band.
 
     Args:
-        volume: [B, C, D, h, w] cost volume.
+        volume: [B, C, D, h, w] cost volume; channels_last: passed on to the UNet.
     Returns:
         [B, D, h, w] logits.
     """
@@ -149,12 +161,13 @@ def regularize_in_row_bands(
     per_row = batch * width_channels * depth * width
     rows = max(2, (max_elements // per_row - 2 * UNET_TILE_HALO) // 2 * 2)
     if rows >= height:
-        return unet(volume)
+        return unet(volume, channels_last=channels_last)
     out = volume.new_empty(batch, depth, height, width)
     for start in range(0, height, rows):
         stop = min(start + rows, height)
         lo, hi = max(0, start - UNET_TILE_HALO), min(height, stop + UNET_TILE_HALO)
-        out[:, :, start:stop] = unet(volume[:, :, :, lo:hi])[:, :, start - lo : stop - lo]
+        band = unet(volume[:, :, :, lo:hi], channels_last=channels_last)
+        out[:, :, start:stop] = band[:, :, start - lo : stop - lo]
     return out
 
 

@@ -7,6 +7,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from mscvp_lit.geometry.homography import reference_to_source_projection, source_pixel_coordinates
+from mscvp_lit.models.components.precision import full_precision
 
 
 class HomographyWarper(nn.Module):
@@ -28,7 +29,7 @@ class HomographyWarper(nn.Module):
     ) -> tuple[Tensor, Tensor]:
         """(rot [B, S, 3, 3], trans [B, S, 3, 1]) float32 for :meth:`forward`."""
         dtype = torch.float64 if self.float64_projection else torch.float32
-        with torch.no_grad():
+        with torch.no_grad(), full_precision(ref_intrinsics.device):
             rot, trans = reference_to_source_projection(
                 ref_intrinsics, ref_extrinsics, src_intrinsics, src_extrinsics, dtype=dtype
             )
@@ -55,7 +56,7 @@ class HomographyWarper(nn.Module):
         batch, views, channels, height, width = src_features.shape
         start, stop = rows if rows is not None else (0, height)
         num_depth = hypotheses.shape[1]
-        with torch.no_grad():
+        with torch.no_grad(), full_precision(src_features.device):
             xy = source_pixel_coordinates(rot, trans, hypotheses.detach(), height, width, (start, stop))
             grid = torch.stack(
                 (xy[..., 0] / ((width - 1) / 2) - 1, xy[..., 1] / ((height - 1) / 2) - 1), dim=-1

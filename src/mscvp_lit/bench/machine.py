@@ -1,0 +1,50 @@
+"""What the machine can do: dense matrix-multiply FLOP/s, the ceiling for convolution-bound records."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+
+from mscvp_lit.bench.forward import DTYPES, RunOptions
+from mscvp_lit.bench.measure import flops_per_second, measure_runs
+
+
+@dataclass(frozen=True)
+class GemmSpec:
+    """Square ``size x size`` matrix products, in each of ``dtypes``."""
+
+    size: int = 4096
+    dtypes: tuple[str, ...] = ("float32", "bfloat16")
+
+
+def run_gemm_peak(spec: GemmSpec, options: RunOptions) -> dict[str, Any]:
+    """Seconds and FLOP/s of one ``size^3`` matmul per dtype (median of ``repeat`` after a warm-up).
+
+    The first dtype's figures are the record's ``seconds`` / ``flops_per_s``; ``variants`` holds all.
+    A forward record's ``flops`` over this rate is a lower bound of its time on this machine.
+    """
+    device = torch.device(options.device)
+    generator = torch.Generator().manual_seed(options.seed)
+    variants: dict[str, dict[str, Any]] = {}
+    for name in spec.dtypes:
+        a = torch.randn(spec.size, spec.size, generator=generator).to(device, DTYPES[name])
+        b = torch.randn(spec.size, spec.size, generator=generator).to(device, DTYPES[name])
+        runs = measure_runs(lambda a=a, b=b: a @ b, device, max(options.repeat, 3), warmup=True)
+        variants[name] = {
+            "seconds": runs.seconds,
+            "flops": runs.flops,
+            "flops_per_s": flops_per_second(runs.flops, runs.seconds),
+        }
+    first = variants[spec.dtypes[0]]
+    return {
+        "seconds": first["seconds"],
+        "flops": first["flops"],
+        "flops_per_s": first["flops_per_s"],
+        "peak_mem_bytes": None,
+        "dtype": spec.dtypes[0],
+        "size": spec.size,
+        "variants": variants,
+        "unit": f"seconds per {spec.size}x{spec.size} matmul",
+    }
