@@ -33,8 +33,16 @@ def test_smoke_fit_resume_then_test(tmp_path: Path) -> None:
     assert metrics["peak_memory_bytes"] > 0 and metrics["wall_time_s"] > 0
 
     resumed = tmp_path / "resume"
+    # the best-by-val callback writes nothing in the resumed run: last.ckpt must not depend on it
+    # (Lightning's own save_last copy is written only when the monitored metric improves)
     metrics = _assert_ok(
-        run_cli("debug=smoke", "trainer.max_epochs=2", f"ckpt_path={last}", f"hydra.run.dir={resumed}"),
+        run_cli(
+            "debug=smoke",
+            "trainer.max_epochs=2",
+            "callbacks.model_checkpoint.save_top_k=0",
+            f"ckpt_path={last}",
+            f"hydra.run.dir={resumed}",
+        ),
         resumed,
     )
     assert metrics["global_step"] == 2 * steps_first

@@ -274,8 +274,12 @@ def test_table4_evaluations_read_the_checkpoint_of_their_training_job(tmp_path: 
         train_dir = Path(train_cfg.hydra.runtime.output_dir)
         assert train_dir.parent == sweep_dir
         # the app's checkpoint callback writes last.ckpt exactly there
-        callback = train_cfg.callbacks.model_checkpoint
-        assert (Path(callback.dirpath), callback.save_last) == (train_dir / "checkpoints", True)
+        callback = train_cfg.callbacks.last_checkpoint
+        assert (Path(callback.dirpath), callback.filename, callback.monitor) == (
+            train_dir / "checkpoints",
+            "last",
+            None,
+        )
         assert ckpt == train_dir / "checkpoints" / "last.ckpt"
 
 

@@ -21,7 +21,7 @@ def test_killed_run_resumes_from_last_checkpoint(tmp_path: Path) -> None:
         "debug=smoke",
         "trainer.limit_train_batches=6",
         "trainer.max_epochs=3",
-        "callbacks.model_checkpoint.every_n_train_steps=2",
+        "callbacks.last_checkpoint.every_n_train_steps=2",
         "model.scheduler.milestones=[1,2]",
     ]
     proc = subprocess.Popen(
