@@ -22,6 +22,7 @@ from mscvp_lit.models.components import (
     image_pyramid,
     photometric_confidence,
 )
+from mscvp_lit.models.components.bands import balanced_band_rows
 from mscvp_lit.models.components.cost_volume import VarianceCost
 from mscvp_lit.models.components.features import extract_tiled
 from mscvp_lit.models.components.unet import UNET_TILE_HALO, regularize_in_row_bands
@@ -346,3 +347,22 @@ def test_unet_halo_covers_the_receptive_field() -> None:
     rows = moved.nonzero().flatten()
     radius = max(48 - int(rows.min()), int(rows.max()) - 48)
     assert 0 < radius < UNET_TILE_HALO
+
+
+@pytest.mark.parametrize(
+    ("height", "max_rows", "multiple", "expected"),
+    [
+        (512, 409, 1, 256),  # two equal bands instead of 409 + 103
+        (512, 361, 2, 256),
+        (1184, 115, 2, 108),  # 11 bands
+        (10, 3, 1, 3),  # 4 bands: 3, 3, 3, 1
+        (5, 10, 1, 5),  # no banding
+        (7, 1, 2, 2),  # never below the multiple
+    ],
+)
+def test_balanced_band_rows(height: int, max_rows: int, multiple: int, expected: int) -> None:
+    rows = balanced_band_rows(height, max_rows, multiple)
+    assert rows == expected
+    assert rows % multiple == 0
+    bands = -(-height // rows)
+    assert bands == -(-height // max(max_rows // multiple * multiple, multiple))  # as few bands as allowed

@@ -78,6 +78,19 @@ def test_model_options_instantiate(tmp_path: Path, net: str, loss: str) -> None:
     assert type(module.loss_fn).__name__.lower().startswith(loss[:3])
 
 
+@pytest.mark.parametrize("compile_option", ["true", "{mode: max-autotune}"])
+def test_model_compile_option_compiles_the_hot_paths_at_set_up(tmp_path: Path, compile_option: str) -> None:
+    cfg = compose_app([f"model.compile={compile_option}"], tmp_path)
+    module = hydra.utils.instantiate(cfg.model)
+    assert module.compiled_modules == []
+    module.configure_model()  # the hook Lightning calls when fit / test start
+    assert module.compiled_modules == ["feature", "regularizers.long_range", "regularizers.refine"]
+    assert module.net.feature._compiled_call_impl is not None
+    default = hydra.utils.instantiate(compose_app([], tmp_path).model)
+    default.configure_model()
+    assert default.compiled_modules == [] and default.net.feature._compiled_call_impl is None
+
+
 @pytest.mark.parametrize("data", _options("data"))
 def test_data_options_compose_with_a_root(tmp_path: Path, data: str) -> None:
     cfg = compose_app([f"data={data}", f"data.root={tmp_path}"], tmp_path)

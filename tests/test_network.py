@@ -220,3 +220,24 @@ def test_warping_geometry_ignores_an_ambient_bf16_autocast() -> None:
         with torch.autocast("cpu", dtype=torch.bfloat16):
             warped = net.warping(features, *net.warping.projection(*args), planes)
     assert torch.allclose(warped.float(), reference, atol=1e-5)
+
+
+def test_compile_hot_paths_marks_the_heavy_modules_and_keeps_the_state_dict_keys() -> None:
+    net = _net("mscvp")
+    keys = list(net.state_dict())
+    names = net.compile_hot_paths()
+    assert names == ["feature", "regularizers.long_range", "regularizers.refine"]
+    assert all(net.get_submodule(name)._compiled_call_impl is not None for name in names)
+    assert list(net.state_dict()) == keys
+
+
+@pytest.mark.slow
+def test_compiled_network_matches_eager() -> None:
+    """Compiles with inductor (needs a C++ compiler; about a minute on 2 CPU cores)."""
+    net = _net("mscvp").eval()
+    batch = _batch(height=32, width=40)
+    with torch.no_grad():
+        eager = net(*batch)["depth"]
+        net.compile_hot_paths()
+        compiled = net(*batch)["depth"]
+    assert torch.allclose(compiled, eager, atol=1e-3)

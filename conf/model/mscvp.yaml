@@ -21,3 +21,6 @@ scheduler:
 test_num_levels: null
 thresholds: [2.0, 4.0, 8.0]
 unit: mm
+# torch.compile the feature extractor and the UNets when training / testing starts (true, or a dict of
+# torch.compile options such as {mode: max-autotune}); compilation takes minutes, worth it for long GPU runs
+compile: false

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +32,7 @@ def run_gemm_peak(spec: GemmSpec, options: RunOptions) -> dict[str, Any]:
     for name in spec.dtypes:
         a = torch.randn(spec.size, spec.size, generator=generator).to(device, DTYPES[name])
         b = torch.randn(spec.size, spec.size, generator=generator).to(device, DTYPES[name])
-        runs = measure_runs(lambda a=a, b=b: a @ b, device, max(options.repeat, 3), warmup=True)
+        runs = measure_runs(functools.partial(torch.matmul, a, b), device, max(options.repeat, 3), True)
         variants[name] = {
             "seconds": runs.seconds,
             "flops": runs.flops,

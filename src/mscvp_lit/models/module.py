@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import lightning as L
@@ -44,6 +44,8 @@ class MVSModule(L.LightningModule):
         stop_on_nonfinite: raise on a non-finite loss or gradient; otherwise skip the batch with a warning.
         thresholds: error thresholds of the ``thres<t><unit>`` metrics.
         unit: unit suffix of those metric names ("mm" on DTU).
+        compile: ``torch.compile`` the network's hot paths (``net.compile_hot_paths``) when the trainer
+            sets the model up; True, or a dict of ``torch.compile`` options. Worth it on GPUs for long runs.
     """
 
     def __init__(
@@ -56,6 +58,7 @@ class MVSModule(L.LightningModule):
         stop_on_nonfinite: bool = True,
         thresholds: tuple[float, ...] = (2.0, 4.0, 8.0),
         unit: str = "mm",
+        compile: bool | dict[str, Any] = False,
     ) -> None:
         super().__init__()
         thresholds = tuple(float(t) for t in thresholds)
@@ -78,6 +81,8 @@ class MVSModule(L.LightningModule):
         self.val_metrics = PyramidDepthMetrics("val", thresholds, unit)
         self.test_metrics = PyramidDepthMetrics("test", thresholds, unit)
         self.test_seconds = 0.0
+        self.compile_options = dict(compile) if isinstance(compile, Mapping) else ({} if compile else None)
+        self.compiled_modules: list[str] = []
         self.test_views = 0
         self.skipped_batches = 0
 
@@ -202,6 +207,15 @@ class MVSModule(L.LightningModule):
         metrics.reset()
 
     # ------------------------------------------------------------------ optimisation
+    def configure_model(self) -> None:
+        """Compile the network's hot paths once, when the trainer sets the model up (``compile``)."""
+        if self.compile_options is None or self.compiled_modules:
+            return
+        compile_hot_paths = getattr(self.net, "compile_hot_paths", None)
+        if compile_hot_paths is None:
+            raise TypeError(f"model.compile is set but {type(self.net).__name__} has no compile_hot_paths()")
+        self.compiled_modules = compile_hot_paths(**self.compile_options)
+
     def configure_optimizers(self) -> Any:
         optimizer = self.optimizer_factory(params=self.parameters())
         if self.scheduler_factory is None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import torch
 from torch import Tensor, nn
@@ -15,7 +16,11 @@ from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
 from mscvp_lit.models.components.hypotheses import LevelContext
 from mscvp_lit.models.components.precision import full_precision
-from mscvp_lit.models.components.unet import RegularizerPolicy, regularize_in_row_bands
+from mscvp_lit.models.components.unet import (
+    CostRegularizationUNet,
+    RegularizerPolicy,
+    regularize_in_row_bands,
+)
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.plan import HypothesisPlan
 from mscvp_lit.types import LevelOutput, NetworkOutput
@@ -178,6 +183,23 @@ class PyramidMVSNet(nn.Module):
             if self.training or torch.is_grad_enabled() or self.max_unet_elements is None:
                 return unet(cost, channels_last=channels_last)
             return regularize_in_row_bands(unet, cost, self.max_unet_elements, channels_last=channels_last)
+
+    def compile_hot_paths(self, **options: Any) -> list[str]:
+        """``torch.compile`` the feature extractor and the UNets in place (``nn.Module.compile``).
+
+        These hold almost all of the FLOPs and have no data-dependent control flow; the plan, the
+        hypotheses and the chunking stay eager. State-dict keys do not change. ``options`` go to
+        ``torch.compile`` (e.g. ``mode="max-autotune"``); shapes are static unless ``dynamic`` is given
+        (each pyramid level compiles once; inductor's dynamic-shape lowering of the UNet fails in torch
+        2.13). Returns the compiled submodules' names.
+        """
+        options = {"dynamic": False, **options}
+        names = []
+        for name, module in self.named_modules():
+            if isinstance(module, FeatureExtractor | CostRegularizationUNet):
+                module.compile(**options)
+                names.append(name)
+        return names
 
     def extract_features(self, images: Tensor, num_levels: int) -> list[Tensor]:
         """Features of every pyramid level, finest first, as the forward computes them.

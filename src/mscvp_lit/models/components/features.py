@@ -8,6 +8,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from mscvp_lit.models.components.bands import balanced_band_rows
+
 
 def image_pyramid(images: Tensor, num_levels: int) -> list[Tensor]:
     """Bilinear x0.5 pyramid (align_corners False, no antialias), finest (the input) first.
@@ -81,7 +83,7 @@ def extract_tiled(
     count, _, height, width = images.shape
     if max_pixels is None or count * height * width <= max_pixels:
         return run(images).contiguous()
-    rows = max(1, max_pixels // width)
+    rows = balanced_band_rows(height, max(1, max_pixels // width))
     halo = extractor.receptive_radius
     out: Tensor | None = None
     for index in range(count):

@@ -9,6 +9,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from mscvp_lit.models.components.bands import balanced_band_rows
+
 UNET_ROLES = ("long_range", "refine")
 
 
@@ -147,8 +149,8 @@ def regularize_in_row_bands(
 ) -> Tensor:
     """``unet(volume)`` over bands of rows with a halo, for inference on large volumes.
 
-    Each band starts on an even row (the stride-2 layers then sample the same grid as on the whole
-    volume) and carries ``UNET_TILE_HALO`` rows of context on each side, more than the receptive
+    The bands are of equal size (:func:`balanced_band_rows`). Each starts on an even row (the stride-2
+    layers then sample the same grid as on the whole volume) and carries ``UNET_TILE_HALO`` rows of context on each side, more than the receptive
     radius, so the kept rows equal the direct call. ``max_elements`` bounds the widest activation
     (``width_channels`` x D x rows x w) of one band.
 
@@ -159,7 +161,7 @@ def regularize_in_row_bands(
     """
     batch, _, depth, height, width = volume.shape
     per_row = batch * width_channels * depth * width
-    rows = max(2, (max_elements // per_row - 2 * UNET_TILE_HALO) // 2 * 2)
+    rows = balanced_band_rows(height, max_elements // per_row - 2 * UNET_TILE_HALO, multiple=2)
     if rows >= height:
         return unet(volume, channels_last=channels_last)
     out = volume.new_empty(batch, depth, height, width)
