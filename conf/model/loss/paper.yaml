@@ -5,8 +5,13 @@ _target_: mscvp_lit.losses.PaperLoss
 level_weights: [2.0, 1.0, 0.5]
 lambda_sf: 10.0
 lambda_c: 80.0
-# the paper gives no value; the released training script uses 50
-focal_gamma: 50.0
+# The paper gives no value. 5 is AcfNet's (and older MSCVP variants'); the released script uses 50
+# (model/loss=code, or model.loss.focal_gamma=50). With 50 the weight (1 - P_gt)^-50 reaches the cap
+# below for any target peak above 0.17, so the focal term is ~1e4 x cross-entropy and training from
+# scratch learns to flatten the AUF targets (f -> 0): on the synthetic main job val MAE went from 65 mm
+# at step 150 to 107 mm at step 300 (untrained: 104) while the focal term fell from 2.5e4 to 60. With 5
+# the same run improves steadily (47 mm at step 150, 44 mm at step 300).
+focal_gamma: 5.0
 # the focal weight (1 - P_gt)^-gamma is computed in log space and capped here (exact below the cap)
 max_focal_weight: 1.0e4
 # lower bound of the unimodal target spread, in depth units

@@ -258,7 +258,8 @@ class PaperLoss(MVSLoss):
         level_weights: finest first. The paper's omega = (0.5, 1, 2) coarse to fine is [2.0, 1.0, 0.5].
         lambda_sf: weight of the stereo focal loss (paper: 10).
         lambda_c: weight of the confidence loss (paper: 80).
-        focal_gamma: focal exponent; the paper gives none, the released code uses 50.
+        focal_gamma: focal exponent; the paper gives none, the released code uses 50, AcfNet 5 (the
+            default of ``conf/model/loss/paper.yaml``, which explains the choice).
         max_focal_weight: cap of the focal weight (>= 1).
         min_sigma: lower bound of the target spread (depth units), keeps the target defined.
         min_depth: valid = mask & (gt > min_depth).
@@ -269,7 +270,7 @@ class PaperLoss(MVSLoss):
         level_weights: Sequence[float] | None = (2.0, 1.0, 0.5),
         lambda_sf: float = 10.0,
         lambda_c: float = 80.0,
-        focal_gamma: float = 50.0,
+        focal_gamma: float = 5.0,
         max_focal_weight: float = DEFAULT_MAX_FOCAL_WEIGHT,
         min_sigma: float = 1.0e-3,
         min_depth: float = 0.0,
