@@ -17,7 +17,9 @@ max_warp_elements: 4194304
 max_feature_pixels: 262144
 # in inference, regularise in bands of rows so that the widest UNet activation holds at most this many elements
 max_unet_elements: 33554432
-# the official NCHW / NCDHW layouts, so that converted checkpoints round as the official code does
+# the official NCHW / NCDHW layouts, so that training from converted checkpoints rounds as the official
+# code does; for evaluation, model.net.memory_format=auto is about 1.6x faster on the CPU (same results
+# within the test-mode fixtures' 2.5e-3 mm)
 memory_format: contiguous
 # bfloat16 / float16: the learned layers run under autocast in inference (geometry and softmax stay float32)
 inference_dtype: null

@@ -16,9 +16,11 @@ from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
 
 # the released code's hard-coded DHS3 training interval on DTU (mm): half the coarse plane spacing
 OFFICIAL_TRAIN_INTERVAL = 6.8085
-# the official code's NCHW / NCDHW layouts: the same convolution kernels, hence the same float rounding
-# (the inference limits on chunk sizes do not change results and keep their defaults)
-OFFICIAL_MEMORY_FORMAT = "contiguous"
+# Memory format per official mode. Training replays keep the official NCHW / NCDHW layouts: the same
+# convolution kernels round the same way, which the train-mode fixtures (batch-statistics BatchNorm on
+# tiny volumes, a discrete confidence) need. Inference uses the fast default ("auto": channels-last on
+# the CPU); the test-mode fixtures hold with it. The inference chunk limits keep their defaults too.
+OFFICIAL_MEMORY_FORMAT = {"train": "contiguous", "test": "auto"}
 
 
 def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
@@ -47,7 +49,7 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
             auf=None,
             warping=HomographyWarper(align_corners=False, float64_projection=False),
             num_levels=num_levels,
-            memory_format=OFFICIAL_MEMORY_FORMAT,
+            memory_format=OFFICIAL_MEMORY_FORMAT[mode],
         )
     band = LevelPlan(VarianceBasedRange(32, lam=1.5, keep_valid=False), unet="long_range")
     return PyramidMVSNet(
@@ -58,5 +60,5 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
         auf=functools.partial(AUFHead, scale=5.0),
         warping=HomographyWarper(align_corners=False, float64_projection=False),
         num_levels=num_levels,
-        memory_format=OFFICIAL_MEMORY_FORMAT,
+        memory_format=OFFICIAL_MEMORY_FORMAT[mode],
     )
