@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -83,6 +83,13 @@ def feature_stage(
                 for chunk in level_chunks:
                     feature(chunk)
 
+    stage = measure_stage(run, device, repeat, warmup)
+    stage["views_per_call"] = images.shape[0] if batched else 1
+    return stage
+
+
+def measure_stage(run: Callable[[], Any], device: torch.device, repeat: int, warmup: bool) -> dict[str, Any]:
+    """Seconds, CPU seconds, FLOPs, FLOP/s and the peak memory of ``run`` (one stage of a forward)."""
     start_memory_window(device)
     runs = measure_runs(run, device, repeat, warmup)
     peak, _kind = memory_window_peak(device)
@@ -92,7 +99,6 @@ def feature_stage(
         "flops": runs.flops,
         "flops_per_s": flops_per_second(runs.flops, runs.seconds),
         "peak_mem_bytes": peak,
-        "views_per_call": images.shape[0] if batched else 1,
     }
 
 
@@ -191,16 +197,7 @@ def network_feature_stage(
         with torch.no_grad():
             net.extract_features(images, levels)
 
-    start_memory_window(device)
-    runs = measure_runs(run, device, repeat, warmup)
-    peak, _kind = memory_window_peak(device)
-    return {
-        "seconds": runs.seconds,
-        "cpu_seconds": runs.cpu_seconds,
-        "flops": runs.flops,
-        "flops_per_s": flops_per_second(runs.flops, runs.seconds),
-        "peak_mem_bytes": peak,
-    }
+    return measure_stage(run, device, repeat, warmup)
 
 
 def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
