@@ -53,6 +53,11 @@ RECORDS: tuple[Record, ...] = (
         "forward_640x512_v5_l4_default_contiguous",
         ForwardSpec(512, 640, views=5, levels=4, net_overrides=("model.net.memory_format=contiguous",)),
     ),
+    # channels-last forced: the CPU default already, on CUDA it shows whether NDHWC helps there
+    _forward(
+        "forward_640x512_v5_l4_default_channels_last",
+        ForwardSpec(512, 640, views=5, levels=4, net_overrides=("model.net.memory_format=channels_last",)),
+    ),
     _forward(
         "forward_640x512_v5_l4_default_bf16",
         ForwardSpec(512, 640, views=5, levels=4, dtype="bfloat16", compare_to_float32=True),
