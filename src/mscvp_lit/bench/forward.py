@@ -16,7 +16,6 @@ from mscvp_lit.bench.measure import (
     autocast_context,
     flops_per_second,
     measure_runs,
-    memory_window_peak,
     start_memory_window,
 )
 from mscvp_lit.bench.targets import ForwardTarget, build_target
@@ -92,13 +91,12 @@ def measure_stage(run: Callable[[], Any], device: torch.device, repeat: int, war
     """Seconds, CPU seconds, FLOPs, FLOP/s and the peak memory of ``run`` (one stage of a forward)."""
     start_memory_window(device)
     runs = measure_runs(run, device, repeat, warmup)
-    peak, _kind = memory_window_peak(device)
     return {
         "seconds": runs.seconds,
         "cpu_seconds": runs.cpu_seconds,
         "flops": runs.flops,
         "flops_per_s": flops_per_second(runs.flops, runs.seconds),
-        "peak_mem_bytes": peak,
+        "peak_mem_bytes": runs.peak_mem_bytes,
     }
 
 
@@ -224,7 +222,7 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
     with inference_dtype(net, dtype):
         runs = measure_runs(forward, device, options.repeat, spec.warmup)
     flops, depth = runs.flops, runs.result
-    peak, peak_kind = memory_window_peak(device)
+    peak, peak_kind = runs.peak_mem_bytes, runs.peak_mem_kind
     record: dict[str, Any] = {
         "seconds": runs.seconds,
         "seconds_runs": runs.wall,

@@ -96,12 +96,15 @@ def flops_per_second(flops: int | None, seconds: float | None) -> float | None:
 
 @dataclass
 class Measurement:
-    """Timed runs of one workload: wall and CPU seconds per run, FLOPs of one call, its last result."""
+    """Timed runs of one workload: wall and CPU seconds per run, FLOPs of one call, its last result,
+    and the peak memory since the caller's :func:`start_memory_window` (see :func:`measure_runs`)."""
 
     wall: list[float]
     cpu: list[float]
     flops: int
     result: Any
+    peak_mem_bytes: int
+    peak_mem_kind: str
 
     @property
     def seconds(self) -> float:
@@ -115,15 +118,19 @@ class Measurement:
 
 
 def measure_runs(fn: Callable[[], Any], device: torch.device, repeat: int, warmup: bool) -> Measurement:
-    """Time ``repeat`` calls of ``fn`` and count the FLOPs of one.
+    """Time ``repeat`` calls of ``fn``, read the peak memory, and count the FLOPs of one call.
 
-    With ``warmup`` an untimed FLOP-counted call comes first, then ``repeat`` timed calls. Without it
-    (the largest workloads) the first timed call is the FLOP-counted one and ``repeat - 1`` plain calls follow.
+    With ``warmup``: one untimed plain call, ``repeat`` timed calls, the memory peak, then one more
+    call under ``FlopCounterMode`` (its dispatch bookkeeping holds about 0.1 GB more than the plain
+    network, so it is kept out of the peak). Without it (the largest workloads, run once): the first
+    timed call is the FLOP-counted one, within the peak, and ``repeat - 1`` plain calls follow.
     """
     if warmup:
-        flops, result = count_flops(fn)
+        fn()
         wall, cpu = time_runs(fn, device, repeat)
-        return Measurement(wall, cpu, flops, result)
+        peak, kind = memory_window_peak(device)
+        flops, result = count_flops(fn)
+        return Measurement(wall, cpu, flops, result, peak, kind)
     counted: dict[str, tuple[int, Any]] = {}
 
     def counted_call() -> None:
@@ -133,5 +140,6 @@ def measure_runs(fn: Callable[[], Any], device: torch.device, repeat: int, warmu
     if repeat > 1:
         more_wall, more_cpu = time_runs(fn, device, repeat - 1)
         wall, cpu = wall + more_wall, cpu + more_cpu
+    peak, kind = memory_window_peak(device)
     flops, result = counted["run"]
-    return Measurement(wall, cpu, flops, result)
+    return Measurement(wall, cpu, flops, result, peak, kind)

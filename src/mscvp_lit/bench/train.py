@@ -14,7 +14,6 @@ from mscvp_lit.bench.measure import (
     autocast_context,
     flops_per_second,
     measure_runs,
-    memory_window_peak,
     start_memory_window,
 )
 from mscvp_lit.bench.network import compose_main
@@ -62,7 +61,7 @@ def run_train_step(spec: TrainSpec, options: RunOptions) -> dict[str, Any]:
     baseline = start_memory_window(device)
     runs = measure_runs(step, device, options.repeat, warmup=True)
     flops, loss = runs.flops, runs.result
-    peak, peak_kind = memory_window_peak(device)
+    peak, peak_kind = runs.peak_mem_bytes, runs.peak_mem_kind
     step_seconds = runs.seconds
     return {
         "seconds": step_seconds / spec.batch_size,
