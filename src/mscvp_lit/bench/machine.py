@@ -1,4 +1,4 @@
-"""What the machine can do: dense matrix-multiply FLOP/s, the ceiling for convolution-bound records."""
+"""What the machine can do: dense matrix-multiply FLOP/s, the reference for convolution-bound records."""
 
 from __future__ import annotations
 
@@ -24,7 +24,8 @@ def run_gemm_peak(spec: GemmSpec, options: RunOptions) -> dict[str, Any]:
     """Seconds and FLOP/s of one ``size^3`` matmul per dtype (median of ``repeat`` after a warm-up).
 
     The first dtype's figures are the record's ``seconds`` / ``flops_per_s``; ``variants`` holds all.
-    A forward record's ``flops`` over this rate is a lower bound of its time on this machine.
+    A reference for the convolution-bound records, not a strict bound: oneDNN's best convolutions
+    run faster than a large float32 matmul on some CPUs.
     """
     device = torch.device(options.device)
     generator = torch.Generator().manual_seed(options.seed)

@@ -42,7 +42,7 @@ def _train(name: str, spec: TrainSpec) -> Record:
 
 
 RECORDS: tuple[Record, ...] = (
-    # the machine's dense-matmul FLOP/s: the ceiling the convolution-bound records are read against
+    # the machine's dense-matmul FLOP/s: the reference the convolution-bound records are read against
     Record("machine_gemm_peak", lambda options: run_gemm_peak(GemmSpec(), options)),
     _forward("forward_320x256_v5_l3_default", ForwardSpec(256, 320, views=5, levels=3)),
     _forward("forward_640x512_v5_l4_default", ForwardSpec(512, 640, views=5, levels=4)),

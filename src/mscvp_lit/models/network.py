@@ -275,9 +275,10 @@ class PyramidMVSNet(nn.Module):
             entry = self.plan.entry(stage)
             with full_precision(images.device):
                 hypotheses = entry.strategy(ctx)
-                rot, trans = self.warping.projection(
-                    k_level[:, 0], extrinsics[:, 0], k_level[:, 1:], extrinsics[:, 1:]
-                )
+            # the warper keeps its own projection and sampling grid out of autocast
+            rot, trans = self.warping.projection(
+                k_level[:, 0], extrinsics[:, 0], k_level[:, 1:], extrinsics[:, 1:]
+            )
             level_features = features[level]
             assert level_features is not None
             features[level] = None

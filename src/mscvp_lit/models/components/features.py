@@ -65,8 +65,9 @@ def extract_tiled(
     """``extractor(images)`` one image and one band of rows at a time, for inference on large images.
 
     Bands overlap by the extractor's receptive radius, so the result equals the direct call (zero
-    padding applies only at the true image border). Used when no gradient is needed. Bands of about
-    64 K pixels keep a band's activations in the CPU caches across the nine layers.
+    padding applies only at the true image border). Used when no gradient is needed. Bands of a few
+    hundred thousand pixels (the network's default is 2^18) run faster on the CPU than whole images,
+    their activations staying in the caches across the nine layers.
 
     Args:
         images: [N, 3, h, w]; max_pixels: pixels per call (None: one call for everything).

@@ -150,8 +150,8 @@ def regularize_in_row_bands(
     """``unet(volume)`` over bands of rows with a halo, for inference on large volumes.
 
     The bands are of equal size (:func:`balanced_band_rows`). Each starts on an even row (the stride-2
-    layers then sample the same grid as on the whole volume) and carries ``UNET_TILE_HALO`` rows of context on each side, more than the receptive
-    radius, so the kept rows equal the direct call. ``max_elements`` bounds the widest activation
+    layers then sample the same grid as on the whole volume) and carries ``UNET_TILE_HALO`` rows of
+    context on each side, more than the receptive radius, so the kept rows equal the direct call. ``max_elements`` bounds the widest activation
     (``width_channels`` x D x rows x w) of one band.
 
     Args:
