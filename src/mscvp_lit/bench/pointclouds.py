@@ -72,7 +72,7 @@ def nearest_sources(extrinsics: Tensor, count: int) -> list[list[int]]:
 
 def run_fusion(spec: FusionSpec, options: RunOptions) -> dict[str, Any]:
     """Fuse ``spec.views`` consistent depth maps once (no warm-up); throughput in views per second."""
-    from mscvp_lit.fusion import fuse, fusion_preset
+    from mscvp_lit.fusion import fuse
 
     if not 1 <= spec.sources < spec.views:
         raise ValueError(f"fusion needs 1 <= sources < views, got sources={spec.sources}, views={spec.views}")
@@ -86,7 +86,6 @@ def run_fusion(spec: FusionSpec, options: RunOptions) -> dict[str, Any]:
         0, 256, (spec.views, spec.height, spec.width, 3), generator=generator, dtype=torch.uint8
     )
     pairs = nearest_sources(extrinsics, spec.sources)
-    thresholds = fusion_preset(spec.preset)
     inputs = [t.to(device) for t in (depths, confidences, intrinsics, extrinsics.float(), images)]
     baseline = start_memory_window(device)
     synchronize(device)
@@ -98,10 +97,7 @@ def run_fusion(spec: FusionSpec, options: RunOptions) -> dict[str, Any]:
         inputs[3],
         pairs,
         inputs[4],
-        conf_threshold=thresholds.conf_threshold,
-        reproj_px=thresholds.reproj_px,
-        rel_depth=thresholds.rel_depth,
-        min_views=thresholds.min_views,
+        preset=spec.preset,
     )
     synchronize(device)
     seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - start_cpu

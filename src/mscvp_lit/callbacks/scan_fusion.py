@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import torch
 
 from mscvp_lit.callbacks.records import ViewRecord
 from mscvp_lit.evaluation.gt_depth import backproject_depth, compare_to_reference, subsample
-from mscvp_lit.fusion import FusionThresholds, fuse
+from mscvp_lit.fusion import fuse
 
 
 def source_indices(
@@ -52,10 +53,12 @@ def fuse_records(
     scan: str,
     records: Sequence[ViewRecord],
     pairs: Mapping[int, Sequence[int]] | None,
-    thresholds: FusionThresholds,
+    preset: str,
+    overrides: Mapping[str, Any] | None = None,
     device: torch.device | str = "cpu",
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Fuse a scan's views (sorted by view id) on ``device``: points [N,3] float32, colors [N,3] uint8."""
+    """Fuse a scan's views (sorted by view id) on ``device`` with a fusion preset and threshold overrides:
+    points [N,3] float32, colors [N,3] uint8."""
     records = sorted(records, key=lambda r: r.view)
     arrays = stack_records(scan, records)
     sources = source_indices(scan, [r.view for r in records], pairs)
@@ -67,7 +70,8 @@ def fuse_records(
         tensors["extrinsics"],
         sources,
         tensors["images"],
-        **thresholds.as_kwargs(),  # type: ignore[arg-type]
+        preset=preset,
+        **dict(overrides or {}),
     )
 
 

@@ -45,7 +45,7 @@ from mscvp_lit.data.io import (
 )
 from mscvp_lit.evaluation.dtu import evaluate_scan
 from mscvp_lit.evaluation.dtu_io import missing_gt_files, scan_number
-from mscvp_lit.fusion import FusionThresholds, fusion_preset, write_gipuma_workspace
+from mscvp_lit.fusion import fusion_preset, write_gipuma_workspace
 from mscvp_lit.fusion.ply import write_ply
 from mscvp_lit.visualization import (
     colorize_confidence,
@@ -66,8 +66,9 @@ class TestTimeWriter(L.Callback):
     Args:
         output_dir: root of every output (the run's output dir).
         dtu_gt_root: DTU evaluation ground truth (``Points/``, ``ObsMask/``) or None.
-        fusion: fusion preset name (``cvp``, ``mvsnet``, ``dynamic``).
-        fusion_overrides: thresholds replacing the preset's (keys of ``FusionThresholds``).
+        fusion: fusion preset name (``cvp``, ``mvsnet``, ``dynamic``, ``fusibile``).
+        fusion_overrides: settings replacing the preset's (fields of its ``FusionThresholds`` or
+            ``FusibileSettings``).
         write_maps: write the PFM depth / confidence maps.
         write_cameras: write each view's camera file and the scan's pair list (scores 0), and
             ``write_images`` the reference images, so that ``python -m mscvp_lit.fusion --run-dir`` can fuse
@@ -113,7 +114,8 @@ class TestTimeWriter(L.Callback):
         super().__init__()
         self.output_dir = Path(output_dir)
         self.dtu_gt_root = Path(dtu_gt_root) if dtu_gt_root else None
-        base = fusion_preset(fusion).as_kwargs()
+        preset = fusion_preset(fusion)
+        base = preset.as_kwargs()
         unknown = set(fusion_overrides or {}) - set(base)
         if unknown:
             raise ValueError(
@@ -125,7 +127,7 @@ class TestTimeWriter(L.Callback):
             k: tuple(v) if isinstance(v, Sequence) and not isinstance(v, str) else v
             for k, v in merged.items()
         }
-        self.thresholds = FusionThresholds(**merged)  # type: ignore[arg-type]
+        self.thresholds = preset.with_overrides(**merged)
         self.fusion_name = fusion
         self.write_maps = write_maps
         self.write_cameras = write_cameras
@@ -350,7 +352,9 @@ class TestTimeWriter(L.Callback):
         if not self.fuse_points or not records:
             self._buffers.pop(scan, None)
             return
-        points, colors = fuse_records(scan, records, pairs, self.thresholds, self._device(pl_module))
+        points, colors = fuse_records(
+            scan, records, pairs, self.fusion_name, self.thresholds.as_kwargs(), self._device(pl_module)
+        )
         write_ply(self.output_dir / "points" / f"{scan}.ply", points, colors)
         metrics: dict[str, Any] = {"num_views": len(records), "num_points": len(points)}
         if self._uses_dtu_gt(scan):

@@ -1,4 +1,4 @@
-"""Fuse a test run's depth maps again: ``python -m mscvp_lit.fusion --run-dir RUN [--preset mvsnet]``.
+"""Fuse a test run's depth maps again: ``python -m mscvp_lit.fusion --run-dir RUN [--preset fusibile]``.
 
 Writes ``<out>/points/<scan>_<preset>.ply`` (``--out`` defaults to the run folder) and prints one JSON
 object per scan (with DTU metrics when ``--dtu-gt`` is given).
@@ -14,9 +14,9 @@ from pathlib import Path
 
 import torch
 
-from mscvp_lit.fusion.consistency import fuse
+from mscvp_lit.fusion.api import fuse, fusion_settings
 from mscvp_lit.fusion.ply import write_ply
-from mscvp_lit.fusion.presets import FUSION_PRESETS, FusionThresholds, fusion_preset
+from mscvp_lit.fusion.presets import FUSION_PRESETS
 from mscvp_lit.fusion.run_dir import load_run_scan, run_scans
 
 
@@ -26,25 +26,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--run-dir", required=True, help="test run output folder (depth/, confidence/, cams/)"
     )
     parser.add_argument("--scans", nargs="*", default=None, help="scans to fuse (default: all in the run)")
-    parser.add_argument("--preset", default="cvp", choices=sorted(FUSION_PRESETS), help="threshold preset")
+    parser.add_argument("--preset", default="cvp", choices=sorted(FUSION_PRESETS), help="method + thresholds")
     parser.add_argument("--conf-threshold", type=float, default=None, help="override the preset's value")
     parser.add_argument("--reproj-px", type=float, default=None, help="override (single rule)")
     parser.add_argument("--rel-depth", type=float, default=None, help="override (single rule)")
     parser.add_argument("--min-views", type=int, default=None, help="override (single rule)")
+    parser.add_argument("--disp-threshold", type=float, default=None, help="override (fusibile)")
     parser.add_argument("--dtu-gt", default=None, help="DTU evaluation root: also compute acc/comp/overall")
     parser.add_argument("--out", default=None, help="output folder (default: the run folder)")
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     args = parser.parse_args(argv)
-    kwargs = fusion_preset(args.preset).as_kwargs()
     overrides = {
         "conf_threshold": args.conf_threshold,
         "reproj_px": args.reproj_px,
         "rel_depth": args.rel_depth,
         "min_views": args.min_views,
+        "disp_threshold": args.disp_threshold,
     }
-    kwargs.update({k: v for k, v in overrides.items() if v is not None})
     try:
-        thresholds = FusionThresholds(**kwargs)  # type: ignore[arg-type]
+        settings = fusion_settings(args.preset, **overrides)
         scans = args.scans or run_scans(args.run_dir)
         out = Path(args.out or args.run_dir)
         for scan in scans:
@@ -61,7 +61,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 tensors["extrinsics"],
                 data["pairs"],
                 images,
-                **thresholds.as_kwargs(),  # type: ignore[arg-type]
+                preset=args.preset,
+                **settings.as_kwargs(),  # type: ignore[arg-type]
             )
             ply = out / "points" / f"{scan}_{args.preset}.ply"
             write_ply(ply, points, colors)

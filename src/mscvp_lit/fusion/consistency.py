@@ -19,20 +19,16 @@ device the depth maps are on.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch import Tensor
 
-ArrayLike = Tensor | np.ndarray
+from mscvp_lit.fusion.inputs import FusionInputs
 
-
-def _as_tensor(value: ArrayLike, name: str, dtype: torch.dtype, device: torch.device | None = None) -> Tensor:
-    if isinstance(value, np.ndarray):
-        value = torch.from_numpy(np.ascontiguousarray(value))
-    if not isinstance(value, Tensor):
-        raise TypeError(f"fuse: `{name}` must be a torch.Tensor or numpy.ndarray, got {type(value).__name__}")
-    return value.to(device=device if device is not None else value.device, dtype=dtype)
+if TYPE_CHECKING:
+    from mscvp_lit.fusion.presets import FusionThresholds
 
 
 def _as_rules(
@@ -181,70 +177,29 @@ def consistency_mask(
     return keep, fused
 
 
-def fuse(
-    depths: ArrayLike,
-    confidences: ArrayLike,
-    intrinsics: ArrayLike,
-    extrinsics: ArrayLike,
-    pairs: Sequence[Sequence[int]],
-    images: ArrayLike | None = None,
-    *,
-    conf_threshold: float,
-    reproj_px: float | Sequence[float],
-    rel_depth: float | Sequence[float],
-    min_views: int | Sequence[int],
+def fuse_geometric(
+    inputs: FusionInputs, sources: Sequence[Sequence[int]], settings: FusionThresholds
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Fuse per-view depth maps into one coloured point cloud.
+    """Fuse checked inputs with the geometric-consistency rule (see the module docstring).
 
     Args:
-        depths: [V,H,W] depth maps (<= 0 = no depth). confidences: [V,H,W] in [0,1].
-        intrinsics: [V,3,3] at the depth maps' resolution. extrinsics: [V,4,4] world-to-camera.
-        pairs: per view, the source view indices (into V) to check against, best first.
-        images: [V,H,W,3] uint8 RGB or None (then all points are grey 128).
-        conf_threshold: keep pixels with confidence strictly above it.
-        reproj_px, rel_depth, min_views: one consistency rule, or equal-length sequences of rules ordered
-            strictest first (a pixel is kept when any rule holds).
+        inputs: depths [V,H,W], confidences [V,H,W], intrinsics [V,3,3], extrinsics [V,4,4], images
+            [V,H,W,3] uint8 or None (then all points are grey 128).
+        sources: per view, the source view indices to check against (the view itself excluded).
+        settings: confidence threshold (strictly above) and one rule or rules ordered strictest first.
     Returns:
         points [N,3] float32 world coordinates, colors [N,3] uint8 (numpy).
     """
-    depth_t = _as_tensor(depths, "depths", torch.float32)
-    device = depth_t.device
-    conf_t = _as_tensor(confidences, "confidences", torch.float32, device)
-    k_t = _as_tensor(intrinsics, "intrinsics", torch.float64, device)
-    e_t = _as_tensor(extrinsics, "extrinsics", torch.float64, device)
-    if depth_t.ndim != 3:
-        raise ValueError(f"fuse: depths must be [V,H,W], got shape {tuple(depth_t.shape)}")
+    depth_t, conf_t, k_t, e_t, image_t = inputs
     num_views, height, width = depth_t.shape
-    if conf_t.shape != depth_t.shape:
-        raise ValueError(
-            f"fuse: confidences shape {tuple(conf_t.shape)} != depths shape {tuple(depth_t.shape)}"
-        )
-    if k_t.shape != (num_views, 3, 3) or e_t.shape != (num_views, 4, 4):
-        raise ValueError(
-            f"fuse: intrinsics {tuple(k_t.shape)} / extrinsics {tuple(e_t.shape)} do not match V={num_views}"
-        )
-    last_row = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64, device=device)
-    if not torch.allclose(k_t[:, 2], last_row.expand(num_views, 3)):
-        raise ValueError("fuse: intrinsics must have the last row [0, 0, 1]")
-    if len(pairs) != num_views:
-        raise ValueError(f"fuse: pairs has {len(pairs)} entries for {num_views} views")
-    image_t: Tensor | None = None
-    if images is not None:
-        image_t = _as_tensor(images, "images", torch.uint8, device)
-        if image_t.shape != (num_views, height, width, 3):
-            raise ValueError(
-                f"fuse: images must be [V,H,W,3]={num_views, height, width, 3}, got {tuple(image_t.shape)}"
-            )
-    rules = _as_rules(reproj_px, rel_depth, min_views)
+    device = depth_t.device
+    conf_threshold = settings.conf_threshold
+    rules = _as_rules(settings.reproj_px, settings.rel_depth, settings.min_views)
     xs, ys = _pixel_grid(height, width, device)
     all_points: list[np.ndarray] = []
     all_colors: list[np.ndarray] = []
     for ref in range(num_views):
-        sources = [int(s) for s in pairs[ref] if int(s) != ref]
-        for s in sources:
-            if not 0 <= s < num_views:
-                raise ValueError(f"fuse: pairs[{ref}] names source index {s}, outside 0..{num_views - 1}")
-        keep, fused = consistency_mask(depth_t, conf_t, k_t, e_t, ref, sources, conf_threshold, rules)
+        keep, fused = consistency_mask(depth_t, conf_t, k_t, e_t, ref, sources[ref], conf_threshold, rules)
         if not bool(keep.any()):
             continue
         d = fused[keep]

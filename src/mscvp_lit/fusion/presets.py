@@ -1,4 +1,6 @@
-"""Named fusion threshold sets.
+"""Named fusion presets: a method with its thresholds.
+
+Geometric consistency (``consistency.py``, :class:`FusionThresholds`):
 
 - ``cvp``: the CVP-MVSNet python filter (confidence > 0.9, 0.5 px, 1 % relative depth, >= 3 sources).
 - ``mvsnet``: MVSNet-pytorch / CasMVSNet (confidence > 0.8, 1 px, 1 %, >= 3 sources).
@@ -7,16 +9,47 @@
   open-source MVS fusion scripts: a pixel is kept when, for some n in 2..10, at least n sources agree
   within n/4 px reprojection error and n/1300 relative depth difference (more agreeing views allow looser
   per-view thresholds), here with confidence > 0.8 (the MVSNet-pytorch value).
+
+Gipuma's fusibile (``fusibile.py``, :class:`FusibileSettings`):
+
+- ``fusibile``: what the paper used, with the settings of the released MSCVP fusion scripts: probability
+  >= 0.8, disparity threshold 0.13, >= 3 consistent views, MVSNet-style input (no normal test).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass
+from typing import Any, ClassVar, TypeVar
+
+_S = TypeVar("_S", bound="_Settings")
+
+
+class _Settings:
+    """Shared behaviour of the settings dataclasses: kwargs view and validated overrides."""
+
+    method: ClassVar[str]
+
+    def as_kwargs(self) -> dict[str, object]:
+        return asdict(self)  # type: ignore[call-overload]
+
+    def with_overrides(self: _S, **overrides: Any) -> _S:
+        """A copy with the non-None ``overrides`` replacing fields; a key the method lacks is an error."""
+        given = {k: v for k, v in overrides.items() if v is not None}
+        unknown = sorted(set(given) - {f.name for f in dataclasses.fields(self)})  # type: ignore[arg-type]
+        if unknown:
+            raise ValueError(
+                f"fusion: {unknown} do not apply to the {self.method} method; "
+                f"its settings are {sorted(self.as_kwargs())}"
+            )
+        return dataclasses.replace(self, **given)  # type: ignore[type-var]
 
 
 @dataclass(frozen=True)
-class FusionThresholds:
-    """Keyword arguments of :func:`mscvp_lit.fusion.fuse` (scalars: one rule; tuples: rules, strictest first)."""
+class FusionThresholds(_Settings):
+    """Geometric-consistency settings (scalars: one rule; tuples: rules, strictest first)."""
+
+    method: ClassVar[str] = "geometric"
 
     conf_threshold: float
     reproj_px: float | tuple[float, ...]
@@ -28,13 +61,42 @@ class FusionThresholds:
 
         _as_rules(self.reproj_px, self.rel_depth, self.min_views)  # raises on inconsistent rules
 
-    def as_kwargs(self) -> dict[str, object]:
-        return asdict(self)
 
+@dataclass(frozen=True)
+class FusibileSettings(_Settings):
+    """fusibile settings (see ``fusibile.py``).
+
+    conf_threshold: depths with probability below it are zeroed first (MVSNet's ``probability_filter``:
+        a pixel survives when probability >= the threshold). disp_threshold: fusibile ``--disp_thresh``.
+    min_views: ``--num_consistent``. shared_intrinsics: build every camera from the first view's K, as
+        fusibile does (False: each view's own K).
+    """
+
+    method: ClassVar[str] = "fusibile"
+
+    conf_threshold: float
+    disp_threshold: float
+    min_views: int
+    shared_intrinsics: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.conf_threshold <= 1:
+            raise ValueError(f"fusibile: conf_threshold must be in [0, 1], got {self.conf_threshold!r}")
+        if not self.disp_threshold > 0:
+            raise ValueError(f"fusibile: disp_threshold must be > 0, got {self.disp_threshold!r}")
+        if isinstance(self.min_views, bool) or not isinstance(self.min_views, int) or self.min_views < 0:
+            raise ValueError(f"fusibile: min_views must be an integer >= 0, got {self.min_views!r}")
+        if not isinstance(self.shared_intrinsics, bool):
+            raise ValueError(
+                f"fusibile: shared_intrinsics must be true/false, got {self.shared_intrinsics!r}"
+            )
+
+
+FusionSettings = FusionThresholds | FusibileSettings
 
 _DYNAMIC_LEVELS = tuple(range(2, 11))
 
-FUSION_PRESETS: dict[str, FusionThresholds] = {
+FUSION_PRESETS: dict[str, FusionSettings] = {
     "cvp": FusionThresholds(conf_threshold=0.9, reproj_px=0.5, rel_depth=0.01, min_views=3),
     "mvsnet": FusionThresholds(conf_threshold=0.8, reproj_px=1.0, rel_depth=0.01, min_views=3),
     "dynamic": FusionThresholds(
@@ -43,11 +105,12 @@ FUSION_PRESETS: dict[str, FusionThresholds] = {
         rel_depth=tuple(n / 1300 for n in _DYNAMIC_LEVELS),
         min_views=_DYNAMIC_LEVELS,
     ),
+    "fusibile": FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=3),
 }
 
 
-def fusion_preset(name: str) -> FusionThresholds:
-    """The thresholds named ``name`` (one of ``FUSION_PRESETS``)."""
+def fusion_preset(name: str) -> FusionSettings:
+    """The settings named ``name`` (one of ``FUSION_PRESETS``)."""
     if name not in FUSION_PRESETS:
         raise ValueError(f"unknown fusion preset {name!r}; choose one of {sorted(FUSION_PRESETS)}")
     return FUSION_PRESETS[name]

@@ -1,0 +1,72 @@
+"""The one fusion entry point: :func:`fuse` runs a named preset's method with its thresholds."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from mscvp_lit.fusion.consistency import fuse_geometric
+from mscvp_lit.fusion.fusibile import fuse_fusibile
+from mscvp_lit.fusion.inputs import ArrayLike, check_pairs, prepare_inputs
+from mscvp_lit.fusion.presets import FusibileSettings, FusionSettings, fusion_preset
+
+
+def fusion_settings(preset: str = "cvp", **overrides: object) -> FusionSettings:
+    """The preset's settings with the non-None ``overrides`` replacing them (errors name bad keys/values)."""
+    return fusion_preset(preset).with_overrides(**overrides)
+
+
+def fuse(
+    depths: ArrayLike,
+    confidences: ArrayLike,
+    intrinsics: ArrayLike,
+    extrinsics: ArrayLike,
+    pairs: Sequence[Sequence[int]] | None,
+    images: ArrayLike | None = None,
+    *,
+    preset: str = "cvp",
+    conf_threshold: float | None = None,
+    reproj_px: float | Sequence[float] | None = None,
+    rel_depth: float | Sequence[float] | None = None,
+    min_views: int | Sequence[int] | None = None,
+    disp_threshold: float | None = None,
+    shared_intrinsics: bool | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fuse per-view depth maps into one coloured point cloud with the method and thresholds of ``preset``.
+
+    Args:
+        depths: [V,H,W] depth maps (<= 0 = no depth). confidences: [V,H,W] in [0,1].
+        intrinsics: [V,3,3] at the depth maps' resolution. extrinsics: [V,4,4] world-to-camera.
+        pairs: per view, the source view indices (into V) to check against, best first. The fusibile
+            method checks every view against all others and ignores them (None is allowed there).
+        images: [V,H,W,3] uint8 RGB or None (then all points are grey 128).
+        preset: a name of ``FUSION_PRESETS`` (``cvp``, ``mvsnet``, ``dynamic``: geometric consistency,
+            ``consistency.py``; ``fusibile``: Gipuma's fusibile rule, ``fusibile.py``).
+        conf_threshold, reproj_px, rel_depth, min_views, disp_threshold, shared_intrinsics: override the
+            preset's value when given; a setting the preset's method lacks is an error (geometric:
+            conf_threshold, reproj_px, rel_depth, min_views; fusibile: conf_threshold, disp_threshold,
+            min_views, shared_intrinsics).
+    Returns:
+        points [N,3] float32 world coordinates, colors [N,3] uint8 (numpy). Work runs on the device of
+        ``depths`` (a CUDA tensor fuses on that GPU).
+    """
+    settings = fusion_settings(
+        preset,
+        conf_threshold=conf_threshold,
+        reproj_px=reproj_px,
+        rel_depth=rel_depth,
+        min_views=min_views,
+        disp_threshold=disp_threshold,
+        shared_intrinsics=shared_intrinsics,
+    )
+    inputs = prepare_inputs(depths, confidences, intrinsics, extrinsics, images)
+    num_views = inputs.depths.shape[0]
+    if isinstance(settings, FusibileSettings):
+        if pairs is not None:
+            check_pairs(pairs, num_views)
+        result = fuse_fusibile(inputs, settings)
+        return result.points, result.colors
+    if pairs is None:
+        raise ValueError(f"fuse: preset {preset!r} needs pairs (per view, its source view indices)")
+    return fuse_geometric(inputs, check_pairs(pairs, num_views), settings)
