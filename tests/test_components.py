@@ -245,13 +245,20 @@ def test_dhs3_fixed_interval_in_training_geometric_in_eval() -> None:
     steps = hyps[:, 1:] - hyps[:, :-1]
     assert torch.allclose(steps, torch.tensor(6.8085), atol=1e-3)
     assert torch.allclose(hyps[:, 4], F.interpolate(previous["depth"][None], size=(8, 10), mode="bicubic")[0])
-    dhs3.eval()
-    geo = dhs3(_ctx(previous))
     # horizontal baseline b = 20, focal f = 50: disparity f b / d; one pixel towards +x in the source
     # (the source sits at +x) lowers the disparity by 1, i.e. depth f b / (f b / d - 1)
     d = hyps[:, 4].mean().item()
     expected = 1000.0 / (1000.0 / d - 1.0) - d
+    # (the official solver is singular for this horizontal geometry; least squares without clamping)
+    unclamped = EpipolarHypotheses(8, keep_valid=False).eval()
+    geo = unclamped(_ctx(previous))
     assert (geo[:, 1] - geo[:, 0]).mean().item() == pytest.approx(expected, rel=1e-3)
+    # the default keeps the band inside [400, 1000]: 7 intervals of ~900 do not fit, so the spacing
+    # shrinks to the range / 7 and the band covers the whole range
+    dhs3.eval()
+    valid = dhs3(_ctx(previous))
+    assert torch.allclose(valid[:, 1] - valid[:, 0], torch.tensor(600.0 / 7), rtol=1e-4)
+    assert valid.min() >= 400.0 - 1e-3 and valid.max() <= 1000.0 + 1e-3
 
 
 def test_auf_head_shapes_and_sigma() -> None:

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import torch
 from torch import Tensor
 
 EpipolarSolver = Literal["least_squares", "official"]
+IntervalStatistic = Literal["mean", "median"]
 
 
 def _transform(matrix: Tensor, points: Tensor) -> Tensor:
@@ -27,8 +29,23 @@ def _project_to_source(
     return pix / src_depth.unsqueeze(1), src_depth
 
 
+def _baseline_angle_sine(
+    pixels: Tensor, k_ref_inv: Tensor, ref_extrinsics: Tensor, src_extrinsics: Tensor
+) -> Tensor:
+    """Sine of the angle between each reference ray and the baseline, [B, n] (0 at the epipoles).
+
+    ``pixels`` [B, 3, n] homogeneous reference pixels; the baseline runs from the reference camera
+    centre to the source camera centre, both in the reference camera frame.
+    """
+    rays = _transform(k_ref_inv, pixels)
+    src_centre = -src_extrinsics[:, :3, :3].transpose(1, 2) @ src_extrinsics[:, :3, 3:]
+    baseline = (ref_extrinsics[:, :3, :3] @ src_centre + ref_extrinsics[:, :3, 3:]).expand_as(rays)
+    cross = torch.linalg.cross(rays, baseline, dim=1)
+    return cross.norm(dim=1) / (rays.norm(dim=1) * baseline.norm(dim=1))
+
+
 @torch.no_grad()
-def epipolar_depth_interval(
+def epipolar_pixel_intervals(
     depth: Tensor,
     ref_intrinsics: Tensor,
     ref_extrinsics: Tensor,
@@ -36,8 +53,9 @@ def epipolar_depth_interval(
     src_extrinsics: Tensor,
     pixel_interval: float = 1.0,
     solver: EpipolarSolver = "least_squares",
-) -> Tensor:
-    """Mean absolute depth change that shifts each pixel's projection by ``pixel_interval`` pixels.
+    min_baseline_angle: float = 0.0,
+) -> tuple[Tensor, Tensor]:
+    """Per-pixel depth change that shifts the pixel's projection by ``pixel_interval`` source pixels.
 
     For every reference pixel at depth ``d`` the point is projected into the source view; the
     projection of ``d + 1`` gives the epipolar direction; the source ray through the point moved
@@ -52,8 +70,13 @@ def epipolar_depth_interval(
         solver: "least_squares" intersects the rays using all three homogeneous rows (robust for any
             baseline); "official" solves only the y and w rows, as the released CVP-MVSNet code does
             (singular for purely horizontal epipolar geometry).
+        min_baseline_angle: degrees; a pixel is well conditioned when its reference ray is at least
+            this far from the baseline (near an epipole a depth change barely moves the projection and
+            the interval grows without bound), the point lies in front of the source camera and the
+            interval is finite and positive.
     Returns:
-        [B] float64, one interval per image.
+        (interval [B, h * w] float64, |depth change| per pixel in row-major order,
+        well_conditioned [B, h * w] bool).
     """
     batch, height, width = depth.shape
     f64 = torch.float64
@@ -91,4 +114,51 @@ def epipolar_depth_interval(
         change = (ut * vv - uv * vt) / (uu * vv - uv * uv)
     else:
         raise ValueError(f"unknown epipolar solver {solver!r}; expected 'least_squares' or 'official'")
-    return change.abs().mean(dim=1)
+    interval = change.abs()
+    well_conditioned = torch.isfinite(interval) & (interval > 0) & (x1_depth > 0)
+    if min_baseline_angle > 0:
+        sine = _baseline_angle_sine(pixels, k_ref_inv, e_ref, e_src)
+        well_conditioned &= sine >= math.sin(math.radians(min_baseline_angle))
+    return interval, well_conditioned
+
+
+@torch.no_grad()
+def epipolar_depth_interval(
+    depth: Tensor,
+    ref_intrinsics: Tensor,
+    ref_extrinsics: Tensor,
+    src_intrinsics: Tensor,
+    src_extrinsics: Tensor,
+    pixel_interval: float = 1.0,
+    solver: EpipolarSolver = "least_squares",
+    statistic: IntervalStatistic = "mean",
+    min_baseline_angle: float = 5.0,
+) -> Tensor:
+    """One depth interval per image from the per-pixel intervals of :func:`epipolar_pixel_intervals`.
+
+    Args:
+        depth, ref_intrinsics, ref_extrinsics, src_intrinsics, src_extrinsics, pixel_interval, solver:
+            as for :func:`epipolar_pixel_intervals`.
+        statistic: "mean" over ALL pixels (the released CVP-MVSNet code; pixels near an epipole inside
+            the image, as under forward camera motion, dominate it), or "median" over the well-conditioned
+            pixels only (those at least ``min_baseline_angle`` degrees from the baseline; robust to any
+            camera motion). A "median" image without any well-conditioned pixel (no baseline) gives NaN.
+        min_baseline_angle: degrees, used by "median".
+    Returns:
+        [B] float64, one interval per image.
+    """
+    if statistic not in ("mean", "median"):
+        raise ValueError(f"unknown interval statistic {statistic!r}; expected 'mean' or 'median'")
+    interval, well_conditioned = epipolar_pixel_intervals(
+        depth,
+        ref_intrinsics,
+        ref_extrinsics,
+        src_intrinsics,
+        src_extrinsics,
+        pixel_interval,
+        solver,
+        min_baseline_angle if statistic == "median" else 0.0,
+    )
+    if statistic == "mean":
+        return interval.mean(dim=1)
+    return torch.where(well_conditioned, interval, torch.nan).nanmedian(dim=1).values

@@ -12,7 +12,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from mscvp_lit.geometry.epipolar import EpipolarSolver, epipolar_depth_interval
+from mscvp_lit.geometry.epipolar import EpipolarSolver, IntervalStatistic, epipolar_depth_interval
 from mscvp_lit.types import LevelOutput
 
 
@@ -178,10 +178,22 @@ class VarianceBasedRange(HypothesisStrategy):
 class EpipolarHypotheses(HypothesisStrategy):
     """DHS3 (CVP-MVSNet): ``d_up + k * delta`` for k = -D/2 .. D/2 - 1.
 
-    delta is the mean depth change that moves the projection in the FIRST source view by
-    ``pixel_interval`` pixels along the epipolar line (float64, one value per image). While training,
-    ``train_interval`` replaces it when set (the released code hard-codes 6.8085 mm on DTU);
-    ``test_interval`` does the same in evaluation mode.
+    delta is the depth change that moves the projection in the FIRST source view by ``pixel_interval``
+    pixels along the epipolar line (float64, one value per image). While training, ``train_interval``
+    replaces it when set (the released code hard-codes 6.8085 mm on DTU); ``test_interval`` does the
+    same in evaluation mode.
+
+    Two behaviours, chosen by ``interval_statistic`` and ``keep_valid`` (both default from ``solver``):
+
+    - default (``solver="least_squares"``): delta is the MEDIAN of the per-pixel intervals over the
+      well-conditioned pixels (reference ray at least ``min_baseline_angle`` degrees from the baseline,
+      point in front of the source camera), so an epipole inside the image (forward camera motion) does
+      not blow it up; and the band stays valid: its centre is clamped to [depth_min, depth_max], it is
+      shifted to lie inside that range and, if 8 intervals are wider than the range, its spacing shrinks
+      to fit, so every hypothesis is a positive depth inside the range. An image without any
+      well-conditioned pixel (no baseline) falls back to the range divided by D - 1.
+    - faithful (``solver="official"``): the mean over ALL pixels and an unclamped band, as released
+      (bit for bit).
     """
 
     name = "dhs3"
@@ -193,14 +205,29 @@ class EpipolarHypotheses(HypothesisStrategy):
         train_interval: float | None = None,
         test_interval: float | None = None,
         solver: EpipolarSolver = "least_squares",
+        interval_statistic: IntervalStatistic | None = None,
+        keep_valid: bool | None = None,
+        min_baseline_angle: float = 5.0,
     ) -> None:
         super().__init__(num_hypotheses)
         if solver not in ("least_squares", "official"):
             raise ValueError(f"unknown epipolar solver {solver!r}; expected 'least_squares' or 'official'")
+        faithful = solver == "official"
+        if interval_statistic is None:
+            interval_statistic = "mean" if faithful else "median"
+        if interval_statistic not in ("mean", "median"):
+            raise ValueError(
+                f"unknown interval statistic {interval_statistic!r}; expected 'mean' or 'median'"
+            )
+        if not 0.0 <= min_baseline_angle < 90.0:
+            raise ValueError(f"min_baseline_angle must be in [0, 90) degrees, got {min_baseline_angle}")
         self.pixel_interval = pixel_interval
         self.train_interval = train_interval
         self.test_interval = test_interval
         self.solver: EpipolarSolver = solver
+        self.interval_statistic: IntervalStatistic = interval_statistic
+        self.keep_valid = (not faithful) if keep_valid is None else bool(keep_valid)
+        self.min_baseline_angle = float(min_baseline_angle)
 
     def offsets(self, device: torch.device) -> Tensor:
         """The integer multipliers k, [D]."""
@@ -208,7 +235,7 @@ class EpipolarHypotheses(HypothesisStrategy):
         return torch.arange(-half, self.num_hypotheses - half, device=device)
 
     def interval(self, ctx: LevelContext, depth_up: Tensor) -> Tensor:
-        """Geometric delta [B] float64 from the first source view."""
+        """Geometric delta [B] float64 from the first source view (NaN: no well-conditioned pixel)."""
         return epipolar_depth_interval(
             depth_up.detach(),
             ctx.ref_intrinsics,
@@ -217,11 +244,15 @@ class EpipolarHypotheses(HypothesisStrategy):
             ctx.src_extrinsics[:, 0],
             pixel_interval=self.pixel_interval,
             solver=self.solver,
+            statistic=self.interval_statistic,
+            min_baseline_angle=self.min_baseline_angle,
         )
 
     def forward(self, ctx: LevelContext) -> Tensor:
         previous = _require_previous(ctx, "EpipolarHypotheses")
         depth_up = upsample_map(previous["depth"], ctx.size)
+        if self.keep_valid:
+            return self._valid_band(ctx, depth_up)
         k = self.offsets(depth_up.device)
         fixed = self.train_interval if self.training else self.test_interval
         if fixed is not None:
@@ -235,3 +266,28 @@ class EpipolarHypotheses(HypothesisStrategy):
             return exact
         # same values (to float32 rounding) with gradients reaching depth_up
         return depth_up.unsqueeze(1) + (exact - depth_up.detach().unsqueeze(1))
+
+    def _valid_band(self, ctx: LevelContext, depth_up: Tensor) -> Tensor:
+        """[B, D, h, w]: D evenly spaced hypotheses inside [depth_min, depth_max] around depth_up."""
+        dtype = depth_up.dtype
+        dmin = ctx.depth_min.double().clamp_min(torch.finfo(dtype).tiny)
+        dmax = torch.maximum(ctx.depth_max.double(), dmin)
+        gaps = self.num_hypotheses - 1
+        fixed = self.train_interval if self.training else self.test_interval
+        if fixed is not None:
+            delta = torch.full_like(dmin, float(fixed))
+        else:
+            centre = torch.minimum(
+                torch.maximum(depth_up.detach().double(), dmin.view(-1, 1, 1)), dmax.view(-1, 1, 1)
+            )
+            delta = self.interval(ctx, centre)
+            delta = torch.where(torch.isfinite(delta) & (delta > 0), delta, (dmax - dmin) / gaps)
+        spacing = torch.minimum(delta, (dmax - dmin) / gaps)  # [B], the band fits inside the range
+        span = spacing * gaps
+        below = self.num_hypotheses // 2
+        # depth_up - below * spacing, moved into [dmin, dmax - span]; gradients reach depth_up inside
+        view = (-1, 1, 1)
+        low = depth_up - (below * spacing).to(dtype).view(view)
+        low = torch.minimum(torch.maximum(low, dmin.to(dtype).view(view)), (dmax - span).to(dtype).view(view))
+        k = torch.arange(self.num_hypotheses, device=depth_up.device, dtype=dtype).view(1, -1, 1, 1)
+        return low.unsqueeze(1) + k * spacing.to(dtype).view(-1, 1, 1, 1)
