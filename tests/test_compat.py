@@ -65,7 +65,7 @@ def test_test_mode_fixture(name: str) -> None:
         _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], 1e-4, 0.999)
         _assert_mostly_close(outputs["cost_volumn"][0], ref["cost_volumn"][0], 1e-4, 0.999)
     coarse = fixture["intermediates"]["coarse_depth_hypos"]
-    ours = outputs["network_output"]["levels"][-1]["hypotheses"][:, :, 0, 0]
+    ours = outputs["network_output"]["levels"][0]["hypotheses"][:, :, 0, 0]  # the coarsest
     assert torch.allclose(ours, coarse, rtol=0, atol=1e-4)
 
 
@@ -221,4 +221,4 @@ def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> Non
             inputs["depth_min"],
             inputs["depth_max"],
         )
-    _assert_depths({"depth_est_list": [lv["depth"] for lv in out["levels"]]}, fixture, atol=1e-2)
+    _assert_depths({"depth_est_list": [lv["depth"] for lv in out["levels"][::-1]]}, fixture, atol=1e-2)

@@ -12,6 +12,7 @@ import torch.nn.functional as F
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
+from mscvp_lit.compat.loss import official_term_name
 from mscvp_lit.losses import (
     CodeLoss,
     CVPLoss,
@@ -49,7 +50,7 @@ def make_case(
     batch: int = 2,
     size: tuple[int, int] = (16, 20),
     num_levels: int = 3,
-    auf_level: int | None = 1,
+    auf_stage: int | None = 1,
     band_halfwidth: float = 30.0,
     alpha_c: float = 1.2,
     beta_c: float = 2.5,
@@ -57,7 +58,8 @@ def make_case(
 ) -> dict:
     """A NetworkOutput with plausible contents, its ground truth and the leaf tensors that feed it.
 
-    The AUF level has 32 per-pixel hypotheses spanning gt +- band_halfwidth (shifted per pixel),
+    Levels are coarsest first (stage s is downsampled by 2**(num_levels - 1 - s)), as the network
+    returns them. The AUF level has 32 per-pixel hypotheses spanning gt +- band_halfwidth (shifted per pixel),
     ``auf_sigma = 5 * (alpha_c * (1 - f) + beta_c)`` from learnable scalars, ``prob = softmax(logits)``.
     """
     gen = torch.Generator().manual_seed(seed)
@@ -73,9 +75,10 @@ def make_case(
     }
     levels: list[LevelOutput] = []
     for index in range(num_levels):
-        h, w = height // 2**index, width // 2**index
-        gt_level = depth_gt[:, :: 2**index, :: 2**index]
-        num_hyp = 32 if index == auf_level else 8
+        factor = 2 ** (num_levels - 1 - index)
+        h, w = height // factor, width // factor
+        gt_level = depth_gt[:, ::factor, ::factor]
+        num_hyp = 32 if index == auf_stage else 8
         depth = (
             gt_level.clamp_min(500.0) + 20.0 * torch.randn(batch, h, w, generator=gen, dtype=dtype)
         ).requires_grad_()
@@ -88,14 +91,14 @@ def make_case(
             "hypotheses": hypotheses,
             "prob": torch.softmax(logits, dim=1),
             "logits": logits,
-            "strategy": "dhs2" if index == auf_level else "dhs3",
+            "strategy": "dhs2" if index == auf_stage else "dhs3",
         }
         leaves[f"depth{index}"], leaves[f"logits{index}"], leaves[f"hypotheses{index}"] = (
             depth,
             logits,
             hypotheses,
         )
-        if index == auf_level:
+        if index == auf_stage:
             raw = torch.randn(batch, h, w, generator=gen, dtype=dtype).requires_grad_()
             confidence = torch.sigmoid(raw)
             level["auf_confidence"] = confidence
@@ -103,7 +106,7 @@ def make_case(
             leaves["confidence_raw"] = raw
         levels.append(level)
     output: NetworkOutput = {
-        "depth": levels[0]["depth"],
+        "depth": levels[-1]["depth"],
         "confidence": torch.rand(batch, height, width),
         "levels": levels,
     }
@@ -252,13 +255,15 @@ def test_downsample_gt_odd_sizes_follow_nearest_interpolation(
     assert torch.equal(down_mask, expected > 0.3)
 
 
-def test_resolve_level_weights() -> None:
-    assert resolve_level_weights([2.0, 1.0, 0.5], 3) == [2.0, 1.0, 0.5]
-    assert resolve_level_weights([2.0, 1.0, 0.5], 5) == [2.0, 1.0, 0.5, 0.5, 0.5]
-    assert resolve_level_weights([2.0, 1.0, 0.5], 2) == [2.0, 1.0]
+def test_resolve_level_weights_needs_one_weight_per_level() -> None:
+    assert resolve_level_weights([0.5, 1.0, 2.0], 3) == [0.5, 1.0, 2.0]
     assert resolve_level_weights(None, 4) == [1.0] * 4
-    with pytest.raises(ValueError, match="empty"):
-        resolve_level_weights([], 3)
+    # never cut or extended: which weight belongs to which level would be a guess
+    for weights, levels in (([0.5, 1.0, 2.0], 5), ([0.5, 1.0, 2.0, 2.0], 3), ([], 3)):
+        with pytest.raises(
+            ValueError, match=rf"level_weights has {len(weights)} entries .* trains {levels} levels"
+        ):
+            resolve_level_weights(weights, levels)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -266,35 +271,38 @@ def test_resolve_level_weights() -> None:
 
 
 def test_cvp_loss_matches_direct_computation() -> None:
-    case = make_case(auf_level=None)
+    case = make_case(auf_stage=None)
     terms = CVPLoss()(case["output"], case["depth_gt"], case["mask"])
     expected_total = 0.0
-    for i, level in enumerate(case["output"]["levels"]):
-        gt = case["depth_gt"][:, :: 2**i, :: 2**i]
-        valid = case["mask"][:, :: 2**i, :: 2**i] & (gt > 425.0)
+    levels = case["output"]["levels"]
+    for i, level in enumerate(levels):
+        f = 2 ** (len(levels) - 1 - i)
+        gt = case["depth_gt"][:, ::f, ::f]
+        valid = case["mask"][:, ::f, ::f] & (gt > 425.0)
         expected = reference_smooth_l1(level["depth"], gt, valid)
-        torch.testing.assert_close(terms[f"level{i}_sl1"], expected, rtol=1e-12, atol=0.0)
+        torch.testing.assert_close(terms[f"stage{i}_sl1"], expected, rtol=1e-12, atol=0.0)
         expected_total = expected_total + expected
     torch.testing.assert_close(terms["total"], expected_total, rtol=1e-12, atol=0.0)
-    assert set(terms) == {"total", "level0_sl1", "level1_sl1", "level2_sl1"}
-    # the 400 mm pixel is valid for gt > 0 but not for gt > 425
+    assert set(terms) == {"total", "stage0_sl1", "stage1_sl1", "stage2_sl1"}
+    # the 400 mm pixel (finest level) is valid for gt > 0 but not for gt > 425
     assert (
-        CVPLoss(min_depth=0.0)(case["output"], case["depth_gt"], case["mask"])["level0_sl1"]
-        != terms["level0_sl1"]
+        CVPLoss(min_depth=0.0)(case["output"], case["depth_gt"], case["mask"])["stage2_sl1"]
+        != terms["stage2_sl1"]
     )
 
 
 def _direct_code_loss(case: dict, gamma: float) -> dict[str, torch.Tensor]:
     """The released recipe written out from its definition (SPEC section 4-5)."""
     levels, depth_gt, mask = case["output"]["levels"], case["depth_gt"], case["mask"]
-    weights = [2.0, 1.0, 0.5]
+    weights = [0.5, 1.0, 2.0]  # coarsest first
     result: dict[str, torch.Tensor] = {}
     total = torch.zeros((), dtype=depth_gt.dtype)
     for i, level in enumerate(levels):
-        gt = depth_gt[:, :: 2**i, :: 2**i]
-        valid = mask[:, :: 2**i, :: 2**i] & (gt > 0.0)
+        f = 2 ** (len(levels) - 1 - i)
+        gt = depth_gt[:, ::f, ::f]
+        valid = mask[:, ::f, ::f] & (gt > 0.0)
         sl1 = reference_smooth_l1(level["depth"], gt, valid)
-        result[f"level{i}_sl1"] = sl1
+        result[f"stage{i}_sl1"] = sl1
         if "auf_sigma" not in level:
             total = total + weights[i] * sl1
             continue
@@ -307,7 +315,7 @@ def _direct_code_loss(case: dict, gamma: float) -> dict[str, torch.Tensor]:
         focal = per_pixel.mean()
         f = level["auf_confidence"]
         conf = torch.log(1.0 + torch.exp(-f)).mean()
-        result[f"level{i}_focal"], result[f"level{i}_confidence"] = focal, conf
+        result[f"stage{i}_focal"], result[f"stage{i}_confidence"] = focal, conf
         total = total + weights[i] * (focal + sl1 + 80.0 * conf)
     result["total"] = total
     return result
@@ -326,11 +334,12 @@ def test_code_loss_matches_direct_computation(gamma: float) -> None:
 
 def _direct_paper_loss(case: dict, gamma: float, cap: float) -> torch.Tensor:
     levels, depth_gt, mask = case["output"]["levels"], case["depth_gt"], case["mask"]
-    weights = [2.0, 1.0, 0.5]
+    weights = [0.5, 1.0, 2.0]  # coarsest first
     total = torch.zeros((), dtype=depth_gt.dtype)
     for i, level in enumerate(levels):
-        gt = depth_gt[:, :: 2**i, :: 2**i]
-        valid = mask[:, :: 2**i, :: 2**i] & (gt > 0.0)
+        f = 2 ** (len(levels) - 1 - i)
+        gt = depth_gt[:, ::f, ::f]
+        valid = mask[:, ::f, ::f] & (gt > 0.0)
         total = total + weights[i] * reference_smooth_l1(level["depth"], gt, valid)
         if "auf_sigma" not in level:
             continue
@@ -354,11 +363,11 @@ def test_paper_loss_matches_direct_computation(gamma: float, halfwidth: float) -
     torch.testing.assert_close(terms["total"], expected, rtol=1e-9, atol=0.0)
     assert set(terms) == {
         "total",
-        "level0_sl1",
-        "level1_sl1",
-        "level2_sl1",
-        "level1_focal",
-        "level1_confidence",
+        "stage0_sl1",
+        "stage1_sl1",
+        "stage2_sl1",
+        "stage1_focal",
+        "stage1_confidence",
     }
 
 
@@ -372,7 +381,15 @@ def test_gradients_reach_auf_outputs_and_their_scalars(recipe: type) -> None:
     leaves = case["leaves"]
     for tensor in (level["auf_confidence"].grad, level["auf_sigma"].grad):
         assert tensor is not None and torch.isfinite(tensor).all() and tensor.abs().sum() > 0
-    for name in ("alpha_c", "beta_c", "confidence_raw", "logits1", "hypotheses1", "depth0", "depth2"):
+    for name in (
+        "alpha_c",
+        "beta_c",
+        "confidence_raw",
+        "logits1",
+        "hypotheses1",
+        "depth0",
+        "depth2",
+    ):  # stages
         grad = leaves[name].grad
         assert grad is not None and torch.isfinite(grad).all() and grad.abs().sum() > 0, name
 
@@ -389,16 +406,16 @@ def test_paper_loss_finite_where_code_loss_overflows(gamma: float) -> None:
     if gamma == 50.0:
         with pytest.warns(NonFiniteLossWarning):
             code_terms = CodeLoss()(case["output"], case["depth_gt"], case["mask"])
-        assert torch.isinf(code_terms["level1_focal"])
+        assert torch.isinf(code_terms["stage1_focal"])
 
 
 def test_code_loss_warns_once_naming_the_term() -> None:
     case = make_case(dtype=torch.float32, band_halfwidth=1000.0, alpha_c=1.0, beta_c=1.0)
     loss = CodeLoss()
-    with pytest.warns(NonFiniteLossWarning, match=r"level1_focal=inf") as record:
+    with pytest.warns(NonFiniteLossWarning, match=r"stage1_focal=inf") as record:
         loss(case["output"], case["depth_gt"], case["mask"])
     assert len([w for w in record if issubclass(w.category, NonFiniteLossWarning)]) == 1
-    assert "level0_sl1" not in str(record[0].message)
+    assert "stage0_sl1" not in str(record[0].message)
     with warnings.catch_warnings():
         warnings.simplefilter("error", NonFiniteLossWarning)
         terms = loss(case["output"], case["depth_gt"], case["mask"])  # once per instance
@@ -410,22 +427,24 @@ def test_code_loss_warns_once_naming_the_term() -> None:
         CodeLoss()(finite_case["output"], finite_case["depth_gt"], finite_case["mask"])
 
 
-def test_levels_without_auf_get_regression_only_and_extra_levels_the_last_weight() -> None:
-    case = make_case(num_levels=4, size=(32, 40), auf_level=2)
-    terms = PaperLoss()(case["output"], case["depth_gt"], case["mask"])
-    assert {"level2_focal", "level2_confidence"} <= set(terms) and "level1_focal" not in terms
+def test_levels_without_auf_get_regression_only_and_every_level_its_own_weight() -> None:
+    case = make_case(num_levels=4, size=(32, 40), auf_stage=2)
+    terms = PaperLoss(level_weights=[0.5, 1.0, 2.0, 3.0])(case["output"], case["depth_gt"], case["mask"])
+    assert {"stage2_focal", "stage2_confidence"} <= set(terms) and "stage1_focal" not in terms
     expected = (
-        2.0 * terms["level0_sl1"]
-        + 1.0 * terms["level1_sl1"]
-        + 0.5 * terms["level2_sl1"]
-        + 0.5 * terms["level3_sl1"]
-        + 10.0 * terms["level2_focal"]
-        + 80.0 * terms["level2_confidence"]
+        0.5 * terms["stage0_sl1"]
+        + 1.0 * terms["stage1_sl1"]
+        + 2.0 * terms["stage2_sl1"]
+        + 3.0 * terms["stage3_sl1"]
+        + 10.0 * terms["stage2_focal"]
+        + 80.0 * terms["stage2_confidence"]
     )
     torch.testing.assert_close(terms["total"], expected, rtol=1e-12, atol=0.0)
-    no_auf = make_case(auf_level=None)
+    with pytest.raises(ValueError, match=r"level_weights has 3 entries .* trains 4 levels"):
+        PaperLoss()(case["output"], case["depth_gt"], case["mask"])
+    no_auf = make_case(auf_stage=None)
     terms = CodeLoss()(no_auf["output"], no_auf["depth_gt"], no_auf["mask"])
-    assert set(terms) == {"total", "level0_sl1", "level1_sl1", "level2_sl1"}
+    assert set(terms) == {"total", "stage0_sl1", "stage1_sl1", "stage2_sl1"}
 
 
 def test_recipes_reject_inconsistent_inputs() -> None:
@@ -499,9 +518,9 @@ def test_code_loss_reproduces_official_terms_from_stored_outputs(mscvp_train_fix
     output: NetworkOutput = {
         "depth": depth_est[0],
         "confidence": torch.zeros_like(depth_gt),
-        "levels": levels,
+        "levels": levels[::-1],  # the official lists are finest first, the project's coarsest first
     }
-    terms = CodeLoss()(output, depth_gt, mask)
+    terms = {official_term_name(k, 3): v for k, v in CodeLoss()(output, depth_gt, mask).items()}
     official = fx["loss_terms"]
     for name in ("level0_sl1", "level1_sl1", "level2_sl1", "level1_confidence"):
         assert terms[name].item() == pytest.approx(official[name], rel=1e-5), name
@@ -563,11 +582,12 @@ def test_cvp_loss_reproduces_the_official_cvp_training_loss() -> None:
     output: NetworkOutput = {
         "depth": depth_est[0],
         "confidence": torch.zeros_like(depth_est[0]),
-        "levels": levels,
+        "levels": levels[::-1],  # coarsest first
     }
     depth_gt = fx["depth_gt_list"][0]
     terms = CVPLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
-    assert set(terms) == {"total", "level0_sl1", "level1_sl1"}
+    assert set(terms) == {"total", "stage0_sl1", "stage1_sl1"}
+    terms = {official_term_name(k, 2): v for k, v in terms.items()}
     for name, value in fx["loss_terms"].items():
         assert terms[name].item() == pytest.approx(value, rel=1e-5), name
     assert terms["total"].item() == pytest.approx(fx["loss"].item(), rel=1e-5)
@@ -621,6 +641,7 @@ def test_code_loss_replays_the_official_training_loss(mscvp_train_fixture: dict)
     )
     depth_gt = mscvp_train_fixture["depth_gt_list"][0]
     terms = CodeLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
+    terms = {official_term_name(k, 3): v for k, v in terms.items()}
     assert terms["total"].item() == pytest.approx(mscvp_train_fixture["loss"].item(), rel=1e-5)
     for name in ("level0_sl1", "level1_focal", "level1_sl1", "level1_confidence", "level2_sl1"):
         assert terms[name].item() == pytest.approx(mscvp_train_fixture["loss_terms"][name], rel=1e-5), name

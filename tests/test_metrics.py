@@ -50,8 +50,8 @@ def test_pyramid_metrics_names_levels_and_downsamples_gt() -> None:
     metrics = PyramidDepthMetrics("val")
     coarse_gt, _ = resize_depth_nearest(gt, mask, (4, 4))
     assert torch.equal(coarse_gt, gt[:, ::2, ::2])
-    metrics.update(gt, [gt, coarse_gt + 1.0], gt, mask)
+    metrics.update(gt, [coarse_gt + 1.0, gt], gt, mask)  # coarsest first
     out = metrics.compute()
     assert out["val/mae"] == 0.0
-    assert out["val/level0/mae"] == 0.0
-    assert math.isclose(out["val/level1/mae"], 1.0)
+    assert math.isclose(out["val/stage0/mae"], 1.0)
+    assert out["val/stage1/mae"] == 0.0

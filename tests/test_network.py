@@ -55,8 +55,10 @@ def test_net_configs_instantiate_and_run(name: str) -> None:
     with torch.no_grad():
         out = net(*_batch())
     assert out["depth"].shape == out["confidence"].shape == (1, 24, 32)
-    assert [lv["depth"].shape[-2:] for lv in out["levels"]] == [(24, 32), (12, 16), (6, 8)]
-    assert out["levels"][-1]["strategy"] == "dhs1" and out["levels"][-1]["hypotheses"].shape == (1, 48, 6, 8)
+    # coarsest first, as the plan
+    assert [lv["depth"].shape[-2:] for lv in out["levels"]] == [(6, 8), (12, 16), (24, 32)]
+    assert out["levels"][0]["strategy"] == "dhs1" and out["levels"][0]["hypotheses"].shape == (1, 48, 6, 8)
+    assert out["depth"] is out["levels"][-1]["depth"]
     assert torch.isfinite(out["depth"]).all()
     conf = out["confidence"]
     assert (conf >= 0).all() and (conf <= 1 + 1e-6).all()
@@ -80,8 +82,9 @@ def test_odd_sizes_and_six_levels() -> None:
         out = net(images, k, e, dmin, dmax, num_levels=6)
     sizes = pyramid_sizes(67, 99, 6)
     assert sizes[-1] == (2, 3)
-    assert [tuple(lv["depth"].shape[-2:]) for lv in out["levels"]] == sizes
-    assert [lv["strategy"] for lv in out["levels"]] == ["dhs3"] * 4 + ["dhs2", "dhs1"]
+    assert [tuple(lv["depth"].shape[-2:]) for lv in out["levels"]] == sizes[::-1]
+    assert [lv["strategy"] for lv in out["levels"]] == ["dhs1", "dhs2"] + ["dhs3"] * 4
+    assert ["auf_sigma" in lv for lv in out["levels"]] == [False, True] + [False] * 4
     assert torch.isfinite(out["depth"]).all()
 
 
@@ -91,7 +94,7 @@ def test_batch_of_two_with_different_depth_ranges() -> None:
     with torch.no_grad():
         out = net(images, k, e, dmin, dmax)
         single = net(images[1:], k[1:], e[1:], dmin[1:], dmax[1:])
-    coarse = out["levels"][-1]["hypotheses"]
+    coarse = out["levels"][0]["hypotheses"]
     assert coarse[0, 0, 0, 0].item() == 400.0 and coarse[0, -1, 0, 0].item() == 700.0
     assert coarse[1, 0, 0, 0].item() == 1500.0 and coarse[1, -1, 0, 0].item() == 1800.0
     band = out["levels"][1]["hypotheses"]
@@ -185,14 +188,14 @@ def test_bf16_inference_dtype_stays_close_to_float32_and_returns_float32() -> No
         reference = net(*batch)
         net.inference_dtype = torch.bfloat16
         reduced = net(*batch)
-    assert reduced["depth"].dtype == reduced["levels"][0]["prob"].dtype == torch.float32
-    assert reduced["levels"][0]["logits"].dtype == torch.bfloat16  # the UNets did run in bf16
+    assert reduced["depth"].dtype == reduced["levels"][-1]["prob"].dtype == torch.float32
+    assert reduced["levels"][-1]["logits"].dtype == torch.bfloat16  # the UNets did run in bf16
     deviation = (reduced["depth"] - reference["depth"]).abs()
     assert deviation.max() > 0 and deviation.median() < 0.5  # mm, on a 400 mm range
     # with gradients (training) the option does nothing: precision is the trainer's
     with torch.enable_grad():
         trained = net(*batch)
-    assert trained["levels"][0]["logits"].dtype == torch.float32
+    assert trained["levels"][-1]["logits"].dtype == torch.float32
 
 
 def test_network_options_are_validated() -> None:

@@ -41,14 +41,14 @@ def test_error_preview_is_black_outside_the_mask_and_saturates() -> None:
 
 
 def _levels() -> list[dict[str, np.ndarray]]:
-    """Three levels, finest first, with ranges that narrow towards the finest level around a slope."""
+    """Three levels, coarsest first, with ranges that narrow towards the finest level around a slope."""
     levels = []
     for i, half_width in enumerate([2.0, 10.0, 60.0]):
         h, w = 32 // 2**i, 48 // 2**i
         cols = (np.arange(w) + 0.5) * 2**i
         depth = np.tile(600 + cols, (h, 1))
         levels.append({"depth": depth, "hyp_min": depth - half_width, "hyp_max": depth + half_width})
-    return levels
+    return levels[::-1]
 
 
 def test_range_figure_draws_band_prediction_and_gt(tmp_path: Path) -> None:

@@ -17,8 +17,10 @@ scheduler:
   _partial_: true
   milestones: [10, 12, 14, 20]
   gamma: 0.5
-# pyramid levels at test time (null: model.net.num_levels); e.g. 6 at 1600x1184
+# pyramid levels at test time (null: model.net.eval_num_levels, which defaults to num_levels), e.g. 5 at 1600x1184
 test_num_levels: null
+# BatchNorm at test time: running | batch (each level's own statistics, as the released eval.py; null: model.net.eval_batchnorm)
+test_batchnorm: null
 thresholds: [2.0, 4.0, 8.0]
 unit: mm
 # torch.compile the feature extractor and the UNets when training / testing starts (true, or a dict of

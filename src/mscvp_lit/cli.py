@@ -155,7 +155,7 @@ def _print_summary(payload: dict[str, Any], output_dir: Path) -> None:
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in payload["metrics"].items():
-        if "/level" in key:
+        if "/stage" in key:
             continue
         table.add_row(key, "n/a" if value is None else f"{value:.4f}")
     table.add_row("wall time (s)", f"{payload['wall_time_s']:.1f}")

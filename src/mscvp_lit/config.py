@@ -57,6 +57,12 @@ def validate_config(cfg: DictConfig) -> None:
         value = _get(cfg, key)
         if value is not None and (not isinstance(value, int) or value < 1):
             problems.append(f"{key}={value} must be a positive integer")
+    weights, levels = _get(cfg, "model.loss.level_weights"), _get(cfg, "model.net.num_levels")
+    if weights is not None and isinstance(levels, int) and len(weights) != levels:
+        problems.append(
+            f"model.loss.level_weights={list(weights)} has {len(weights)} entries but model.net.num_levels={levels}: "
+            "give one weight per trained level, coarsest first"
+        )
     batch_size = _get(cfg, "data.batch_size")
     if batch_size is not None and (not isinstance(batch_size, int) or batch_size < 1):
         problems.append(f"data.batch_size={batch_size} must be a positive integer")

@@ -94,8 +94,8 @@ def resize_depth_nearest(depth: Tensor, mask: Tensor, size: tuple[int, int]) -> 
 class PyramidDepthMetrics(nn.Module):
     """Final-level and per-level :class:`DepthMetrics` for one split.
 
-    Keys: ``<split>/<metric>`` for the final depth and ``<split>/level<i>/<metric>`` per level
-    (level 0 finest). Levels are created lazily, so any number of levels can be evaluated.
+    Keys: ``<split>/<metric>`` for the final depth and ``<split>/stage<i>/<metric>`` per level
+    (stage 0 coarsest, as in the network output). Levels are created lazily, so any number of levels can be evaluated.
     """
 
     def __init__(self, split: str, thresholds: Sequence[float] = (2.0, 4.0, 8.0), unit: str = "mm") -> None:
@@ -107,7 +107,7 @@ class PyramidDepthMetrics(nn.Module):
         self.levels = nn.ModuleList()
 
     def update(self, final_depth: Tensor, level_depths: Sequence[Tensor], gt: Tensor, mask: Tensor) -> None:
-        """``final_depth`` [B,H,W]; ``level_depths`` finest first, each [B,h,w]; ``gt``/``mask`` [B,H,W]."""
+        """``final_depth`` [B,H,W]; ``level_depths`` coarsest first, each [B,h,w]; ``gt``/``mask`` [B,H,W]."""
         self.final.update(final_depth, gt, mask)
         while len(self.levels) < len(level_depths):
             self.levels.append(DepthMetrics(self.thresholds, self.unit).to(gt.device))
@@ -120,7 +120,7 @@ class PyramidDepthMetrics(nn.Module):
         for i, metric in enumerate(self.level_metrics):
             if metric.update_count == 0:
                 continue
-            out.update({f"{self.split}/level{i}/{k}": float(v) for k, v in metric.compute().items()})
+            out.update({f"{self.split}/stage{i}/{k}": float(v) for k, v in metric.compute().items()})
         return out
 
     def reset(self) -> None:

@@ -63,7 +63,9 @@ class NetworkOutput(TypedDict):
 
     depth:       [B, H, W] final (finest-level) depth.
     confidence:  [B, H, W] photometric confidence of the final depth, in [0, 1].
-    levels:      list of LevelOutput, FINEST FIRST (the official order); levels[-1] is the coarsest.
+    levels:      list of LevelOutput, COARSEST FIRST (stage order, as the plan and the paper number
+                 them); levels[-1] is the finest. ``mscvp_lit.compat`` converts to the official
+                 finest-first lists.
     """
 
     depth: Tensor

@@ -114,7 +114,7 @@ def depth_range_figure(
     """The per-level depth search range along one image row (paper Fig. 3b).
 
     Args:
-        levels: finest first; each with ``depth``, ``hyp_min``, ``hyp_max`` as [h,w] arrays.
+        levels: coarsest first (stage order); each with ``depth``, ``hyp_min``, ``hyp_max`` as [h,w] arrays.
         depth_gt: [H,W] ground truth at the finest size (0 / ``mask_gt`` false = unknown), or None.
         row_fraction: which row, as a fraction of the height (the same image row at every level).
     Returns:
@@ -125,7 +125,7 @@ def depth_range_figure(
         raise ValueError("depth_range_figure: no levels given")
     if not 0.0 <= row_fraction <= 1.0:
         raise ValueError(f"depth_range_figure: row_fraction must be in [0, 1], got {row_fraction}")
-    full_h, full_w = np.asarray(levels[0]["depth"]).shape
+    full_h, full_w = np.asarray(levels[-1]["depth"]).shape
     if depth_gt is not None:
         full_h, full_w = np.asarray(depth_gt).shape
     rows = []
@@ -164,8 +164,7 @@ def depth_range_figure(
         return px, py
 
     panels = []
-    for index in reversed(range(len(rows))):  # coarsest on top
-        e = rows[index]
+    for index, e in enumerate(rows):  # coarsest on top
         canvas = np.full((panel_height, panel_width, 3), 255, np.uint8)
         band_ok = np.isfinite(e["lo"]) & np.isfinite(e["hi"])
         xs_lo, ys_lo = to_px(e["x"], e["lo"])
@@ -184,7 +183,7 @@ def depth_range_figure(
         cv2.rectangle(canvas, (left, top), (left + plot_w, top + plot_h), _AXIS, 1)
         h, w = e["size"]
         width_mean = float(np.nanmean(e["hi"] - e["lo"])) if band_ok.any() else float("nan")
-        _put_text(canvas, f"level {index} ({w}x{h})  mean range {width_mean:.3g}", (left, top - 6))
+        _put_text(canvas, f"stage {index} ({w}x{h})  mean range {width_mean:.3g}", (left, top - 6))
         _put_text(canvas, f"{y_hi:.4g}", (2, top + 10), 0.38)
         _put_text(canvas, f"{y_lo:.4g}", (2, top + plot_h), 0.38)
         panels.append(canvas)

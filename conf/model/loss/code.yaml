@@ -3,8 +3,8 @@
 # confidence loss, focal mean over all pixels. Meant for fine-tuning from a pretrained checkpoint and for
 # reproducing the official numbers; use model/loss=paper to train from scratch.
 _target_: mscvp_lit.losses.CodeLoss
-# finest level first
-level_weights: [2.0, 1.0, 0.5]
+# coarsest first (train_final.py lists them finest first: 2.0, 1.0, 0.5)
+level_weights: [0.5, 1.0, 2.0]
 focal_gamma: 50.0
 # AUF level: focal * lambda_focal + smooth_l1 * lambda_regression_auf + confidence * lambda_confidence
 lambda_focal: 1.0

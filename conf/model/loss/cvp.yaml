@@ -1,6 +1,6 @@
 # The CVP-MVSNet training loss (CVP_MVSNet/train.py): smooth L1 at every level, equal weights.
 _target_: mscvp_lit.losses.CVPLoss
-# null: weight 1 at every level (else one weight per level, finest first)
+# null: weight 1 at every level (else one weight per level, coarsest first)
 level_weights: null
 # valid ground truth: mask & depth > 425 (DTU near plane)
 min_depth: 425.0

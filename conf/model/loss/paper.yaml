@@ -1,8 +1,9 @@
 # The MSCVP-MVSNet paper's loss (eq. 6), numerically stable; the default for experiments.
 # lambda_SF = 10, lambda_C = 80, omega = (0.5, 1, 2) coarse to fine (paper, "Implementation details").
 _target_: mscvp_lit.losses.PaperLoss
-# finest level first: omega^3 = 2 (finest), omega^2 = 1 (AUF level), omega^1 = 0.5 (coarsest)
-level_weights: [2.0, 1.0, 0.5]
+# one weight per trained level, coarsest first (the paper's omega^1..omega^3); the protocol's level
+# reading (conf/protocol/levels) sets as many as it trains
+level_weights: [0.5, 1.0, 2.0]
 lambda_sf: 10.0
 lambda_c: 80.0
 # The paper gives no value. 5 is AcfNet's (and older MSCVP variants'); the released script uses 50

@@ -10,7 +10,6 @@ defaults:
 
 _target_: mscvp_lit.models.network.PyramidMVSNet
 num_levels: 3
-auf_stage: 1
 max_warp_elements: 4194304
 # without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
 max_feature_pixels: 262144
@@ -20,3 +19,7 @@ max_unet_elements: 33554432
 memory_format: auto
 # bfloat16 / float16: the learned layers run under autocast in inference (geometry and softmax stay float32)
 inference_dtype: null
+# evaluation defaults (model.test_num_levels / model.test_batchnorm override them): null = num_levels;
+# BatchNorm with running statistics ("batch": each level's own statistics, as the released eval.py)
+eval_num_levels: null
+eval_batchnorm: running

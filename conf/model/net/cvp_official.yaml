@@ -11,7 +11,6 @@ defaults:
 
 _target_: mscvp_lit.models.network.PyramidMVSNet
 num_levels: 3
-auf_stage: 1
 max_warp_elements: 4194304
 # without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
 max_feature_pixels: 262144
@@ -23,3 +22,7 @@ max_unet_elements: 33554432
 memory_format: contiguous
 # bfloat16 / float16: the learned layers run under autocast in inference (geometry and softmax stay float32)
 inference_dtype: null
+# evaluated as the released eval.sh / eval.py do unless model.test_num_levels / model.test_batchnorm say
+# otherwise: 5 pyramid levels (nscale 5) and batch-statistics BatchNorm (eval.py never calls model.eval())
+eval_num_levels: 5
+eval_batchnorm: batch

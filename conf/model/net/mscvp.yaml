@@ -5,15 +5,13 @@ defaults:
   - cost_volume: gwc
   - unet: u2net
   - plan: mscvp
-  - auf: auf
+  - auf: paper
   - warping: consistent
   - _self_
 
 _target_: mscvp_lit.models.network.PyramidMVSNet
 # pyramid levels including the input, during training (test: model.test_num_levels, 3..7)
 num_levels: 3
-# plan stage with the AUF head (0 = coarsest; 1 = level L-2)
-auf_stage: 1
 # without gradients, warp in row chunks of at most this many elements (null: never chunk)
 max_warp_elements: 4194304
 # without gradients, run the feature extractor on at most this many pixels per call (null: no tiling)
@@ -24,3 +22,7 @@ max_unet_elements: 33554432
 memory_format: auto
 # bfloat16 / float16: the learned layers run under autocast in inference (geometry and softmax stay float32)
 inference_dtype: null
+# evaluation defaults (model.test_num_levels / model.test_batchnorm override them): null = num_levels;
+# BatchNorm with running statistics ("batch": each level's own statistics, as the released eval.py)
+eval_num_levels: null
+eval_batchnorm: running

@@ -18,7 +18,7 @@ class ViewRecord:
 
     depth, confidence: [H,W] float32. image: [H,W,3] uint8 RGB at the depth's size.
     intrinsic: [3,3] float64 at the depth's size. extrinsic: [4,4] float64 world-to-camera.
-    depth_gt: [H,W] float32 (0 where unknown) or None. levels: finest first, each ``depth``, ``hyp_min``,
+    depth_gt: [H,W] float32 (0 where unknown) or None. levels: coarsest first, each ``depth``, ``hyp_min``,
     ``hyp_max`` as [h,w] float32, kept only for the views that get a range figure.
     """
 

@@ -51,7 +51,7 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
             num_levels=num_levels,
             memory_format=OFFICIAL_MEMORY_FORMAT[mode],
         )
-    band = LevelPlan(VarianceBasedRange(32, lam=1.5, keep_valid=False), unet="long_range")
+    band = LevelPlan(VarianceBasedRange(32, lam=1.5, keep_valid=False), unet="long_range", auf=True)
     return PyramidMVSNet(
         feature=FeatureExtractor(),
         cost_volume=GroupCorrelationCost(groups=4),

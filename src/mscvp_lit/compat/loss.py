@@ -42,20 +42,31 @@ def official_loss_terms(
         raise ValueError(f"{len(estimates)} depth levels but only {len(depth_gt_levels)} ground-truth levels")
     network_output = outputs.get("network_output")
     if network_output is not None:
-        # the project's released-code recipes, fed with the official per-level ground truth
+        # the project's released-code recipes (levels coarsest first), fed with the official per-level
+        # ground truth; the terms come back under the official finest-first names
         levels = network_output["levels"]
-        gts = [gt.float() for gt in depth_gt_levels[: len(levels)]]
+        gts = [gt.float() for gt in depth_gt_levels[: len(levels)]][::-1]
         if variant == "cvp_mvsnet":
-            return CVPLoss(min_depth=CVP_VALID_DEPTH).compute(
+            terms = CVPLoss(min_depth=CVP_VALID_DEPTH).compute(
                 levels, [(gt, gt > CVP_VALID_DEPTH) for gt in gts]
             )
-        recipe = CodeLoss(
-            level_weights=MSCVP_LEVEL_WEIGHTS,
-            focal_gamma=MSCVP_FOCAL_GAMMA,
-            lambda_confidence=MSCVP_CONFIDENCE_WEIGHT,
-        )
-        return recipe.compute(levels, [(gt, gt > 0) for gt in gts])
+        else:
+            recipe = CodeLoss(
+                level_weights=MSCVP_LEVEL_WEIGHTS[::-1],
+                focal_gamma=MSCVP_FOCAL_GAMMA,
+                lambda_confidence=MSCVP_CONFIDENCE_WEIGHT,
+            )
+            terms = recipe.compute(levels, [(gt, gt > 0) for gt in gts])
+        return {official_term_name(name, len(levels)): value for name, value in terms.items()}
     return _official_terms_from_dict(variant, outputs, depth_gt_levels)
+
+
+def official_term_name(name: str, num_levels: int) -> str:
+    """``stage{s}_<term>`` (coarsest first) -> the official finest-first ``level{L-1-s}_<term>``."""
+    if not name.startswith("stage"):
+        return name
+    stage, term = name[len("stage") :].split("_", 1)
+    return f"level{num_levels - 1 - int(stage)}_{term}"
 
 
 def _official_terms_from_dict(

@@ -137,7 +137,7 @@ class OfficialModel(nn.Module):
         intrinsics = torch.cat((ref_in.unsqueeze(1), src_in[:, :n]), dim=1)
         extrinsics = torch.cat((ref_ex.unsqueeze(1), src_ex[:, :n]), dim=1)
         output = self.net(images, intrinsics, extrinsics, depth_min, depth_max, num_levels=self.nscale)
-        levels = output["levels"]
+        levels = output["levels"][::-1]  # the official lists are finest first
         result: dict[str, Any] = {
             "depth_est_list": [lv["depth"] for lv in levels],
             "prob_confidence": output["confidence"],

@@ -49,22 +49,25 @@ def downsample_gt(depth_gt: Tensor, mask: Tensor, size: tuple[int, int]) -> tupl
 
 
 def resolve_level_weights(weights: Sequence[float] | None, num_levels: int) -> list[float]:
-    """Per-level weights, finest level first, for an output with ``num_levels`` levels.
+    """Per-level weights, COARSEST level first (stage order, as the paper writes omega), for an output
+    with ``num_levels`` levels.
 
-    ``None`` gives 1.0 for every level. A list shorter than the number of levels is extended by
-    repeating its LAST (coarsest) entry for the extra coarser levels; a longer list is cut to its
-    first (finest) ``num_levels`` entries. Training uses exactly as many levels as weights (3).
+    ``None`` gives 1.0 for every level. Otherwise there must be exactly one weight per level: a list of
+    another length is an error, never cut or extended (which weight belongs to which level would be a
+    guess).
     """
     if num_levels < 1:
         raise ValueError(f"the network output has no levels (num_levels = {num_levels})")
     if weights is None:
         return [1.0] * num_levels
     resolved = [float(w) for w in weights]
-    if not resolved:
-        raise ValueError("level_weights is empty; give one weight per level, finest first, or null")
-    if len(resolved) < num_levels:
-        resolved += [resolved[-1]] * (num_levels - len(resolved))
-    return resolved[:num_levels]
+    if len(resolved) != num_levels:
+        raise ValueError(
+            f"level_weights has {len(resolved)} entries {resolved} but the network trains {num_levels} "
+            f"levels; give one weight per level, coarsest first (e.g. model.loss.level_weights=[...]), "
+            "or null for 1.0 each"
+        )
+    return resolved
 
 
 def has_auf(level: LevelOutput, index: int) -> bool:

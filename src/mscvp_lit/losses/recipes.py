@@ -4,9 +4,10 @@
 - ``CodeLoss``:  the released MSCVP-MVSNet training recipe (``train_final.py``), numerics included.
 - ``PaperLoss``: the MSCVP-MVSNet paper's loss (eq. 6) in a numerically stable form; the default.
 
-Term names: ``level{i}_sl1`` at every level, ``level{i}_focal`` and ``level{i}_confidence`` at every
-level that carries AUF outputs (``auf_confidence`` and ``auf_sigma``); ``i`` counts from the finest
-level (0), as in ``NetworkOutput["levels"]``. The terms are unweighted; ``total`` combines them.
+Term names: ``stage{i}_sl1`` at every level, ``stage{i}_focal`` and ``stage{i}_confidence`` at every
+level that carries AUF outputs (``auf_confidence`` and ``auf_sigma``); ``i`` counts from the coarsest
+level (0), as in ``NetworkOutput["levels"]`` and the plan. The terms are unweighted; ``total`` combines
+them.
 """
 
 from __future__ import annotations
@@ -48,9 +49,8 @@ class MVSLoss(nn.Module):
     """Shared machinery: per-level ground truth, level weights and a one-time non-finite warning.
 
     Args:
-        level_weights: one weight per level, FINEST FIRST; None = 1.0 each. With more levels than
-            weights the extra coarser levels get the last weight; with fewer, the first (finest)
-            weights are used (see ``resolve_level_weights``).
+        level_weights: one weight per level, COARSEST FIRST; None = 1.0 each. Its length must be the
+            number of levels the network trains (``resolve_level_weights``).
         min_depth: a ground-truth pixel is valid where ``mask`` is True and ``depth > min_depth``.
     """
 
@@ -60,7 +60,7 @@ class MVSLoss(nn.Module):
         super().__init__()
         self.level_weights = None if level_weights is None else [float(w) for w in level_weights]
         if self.level_weights is not None and not self.level_weights:
-            raise ValueError("level_weights is empty; give one weight per level, finest first, or null")
+            raise ValueError("level_weights is empty; give one weight per level, coarsest first, or null")
         self.min_depth = float(min_depth)
         self._warned_non_finite = False
 
@@ -68,7 +68,7 @@ class MVSLoss(nn.Module):
         """Loss terms for one batch.
 
         Args:
-            output:   the network output (levels finest first).
+            output:   the network output (levels coarsest first).
             depth_gt: [B,H,W] ground-truth depth at the input resolution.
             mask:     [B,H,W] bool, valid ground truth.
 
@@ -97,7 +97,7 @@ class MVSLoss(nn.Module):
     def level_ground_truth(
         self, levels: list[LevelOutput], depth_gt: Tensor, mask: Tensor
     ) -> list[tuple[Tensor, Tensor]]:
-        """(depth [B,h,w] in the level's dtype, valid [B,h,w] bool) for every level, finest first."""
+        """(depth [B,h,w] in the level's dtype, valid [B,h,w] bool) for every level, coarsest first."""
         if not levels:
             raise ValueError("the network output has no levels")
         if depth_gt.dim() != 3:
@@ -144,7 +144,7 @@ class CVPLoss(MVSLoss):
     pixels of each level.
 
     Args:
-        level_weights: finest first; None (the CVP recipe) = 1.0 at every level.
+        level_weights: coarsest first; None (the CVP recipe) = 1.0 at every level.
         min_depth: valid = mask & (gt > min_depth); 425 as in CVP-MVSNet's DTU training.
     """
 
@@ -159,7 +159,7 @@ class CVPLoss(MVSLoss):
         weighted = []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
             sl1 = smooth_l1_masked(level["depth"], gt, valid)
-            terms[f"level{index}_sl1"] = sl1
+            terms[f"stage{index}_sl1"] = sl1
             weighted.append(sl1 * weights[index])
         return {"total": sum(weighted), **terms}  # type: ignore[dict-item]
 
@@ -183,7 +183,7 @@ class CodeLoss(MVSLoss):
     ``NonFiniteLossWarning``. Use ``PaperLoss`` to train from scratch.
 
     Args:
-        level_weights: finest first, [2.0, 1.0, 0.5] in the released script.
+        level_weights: coarsest first, [0.5, 1.0, 2.0] in the released script (which lists them finest first).
         focal_gamma: focal exponent (50).
         lambda_focal, lambda_regression_auf, lambda_confidence: the AUF level's weights (1, 1, 80).
         min_depth: 0 (valid = gt > 0).
@@ -197,7 +197,7 @@ class CodeLoss(MVSLoss):
 
     def __init__(
         self,
-        level_weights: Sequence[float] | None = (2.0, 1.0, 0.5),
+        level_weights: Sequence[float] | None = (0.5, 1.0, 2.0),
         focal_gamma: float = 50.0,
         lambda_focal: float = 1.0,
         lambda_regression_auf: float = 1.0,
@@ -218,7 +218,7 @@ class CodeLoss(MVSLoss):
         weighted = []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
             sl1 = smooth_l1_masked(level["depth"], gt, valid)
-            terms[f"level{index}_sl1"] = sl1
+            terms[f"stage{index}_sl1"] = sl1
             if not has_auf(level, index):
                 weighted.append(sl1 * weights[index])
                 continue
@@ -227,8 +227,8 @@ class CodeLoss(MVSLoss):
             target = unimodal_target(hypotheses, torch.where(valid, gt, 0.0), level["auf_sigma"])  # type: ignore[typeddict-item]
             focal = stereo_focal_loss_code(prob, target, valid, self.focal_gamma)
             conf = confidence_loss_code(level["auf_confidence"])  # type: ignore[typeddict-item]
-            terms[f"level{index}_focal"] = focal
-            terms[f"level{index}_confidence"] = conf
+            terms[f"stage{index}_focal"] = focal
+            terms[f"stage{index}_confidence"] = conf
             # the released operation order: focal + sl1 * lambda_reg + conf * lambda_conf, then * w_i
             level_loss = (
                 focal * self.lambda_focal + sl1 * self.lambda_regression_auf + conf * self.lambda_confidence
@@ -255,7 +255,7 @@ class PaperLoss(MVSLoss):
     - L_C: ``mean(-log f)`` over valid pixels (``f`` clamped at the smallest normal float).
 
     Args:
-        level_weights: finest first. The paper's omega = (0.5, 1, 2) coarse to fine is [2.0, 1.0, 0.5].
+        level_weights: coarsest first, the paper's omega = (0.5, 1, 2).
         lambda_sf: weight of the stereo focal loss (paper: 10).
         lambda_c: weight of the confidence loss (paper: 80).
         focal_gamma: focal exponent; the paper gives none, the released code uses 50, AcfNet 5 (the
@@ -267,7 +267,7 @@ class PaperLoss(MVSLoss):
 
     def __init__(
         self,
-        level_weights: Sequence[float] | None = (2.0, 1.0, 0.5),
+        level_weights: Sequence[float] | None = (0.5, 1.0, 2.0),
         lambda_sf: float = 10.0,
         lambda_c: float = 80.0,
         focal_gamma: float = 5.0,
@@ -296,7 +296,7 @@ class PaperLoss(MVSLoss):
         regression, focal_sum, conf_sum = [], [], []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
             sl1 = smooth_l1_masked(level["depth"], gt, valid)
-            terms[f"level{index}_sl1"] = sl1
+            terms[f"stage{index}_sl1"] = sl1
             regression.append(sl1 * weights[index])
             if not has_auf(level, index):
                 continue
@@ -309,8 +309,8 @@ class PaperLoss(MVSLoss):
                 F.log_softmax(logits, dim=1), target, valid, self.focal_gamma, self.max_focal_weight
             )
             conf = confidence_loss(level["auf_confidence"], valid)  # type: ignore[typeddict-item]
-            terms[f"level{index}_focal"] = focal
-            terms[f"level{index}_confidence"] = conf
+            terms[f"stage{index}_focal"] = focal
+            terms[f"stage{index}_confidence"] = conf
             focal_sum.append(focal)
             conf_sum.append(conf)
         total = sum(regression) + self.lambda_sf * sum(focal_sum) + self.lambda_c * sum(conf_sum)

@@ -8,6 +8,7 @@ test-time callback.
 
 from __future__ import annotations
 
+import contextlib
 import time
 import warnings
 from collections.abc import Callable, Mapping
@@ -19,6 +20,7 @@ from torch import Tensor, nn
 
 from mscvp_lit.metrics import PyramidDepthMetrics
 from mscvp_lit.models.batch_forward import forward_batch
+from mscvp_lit.models.components.unet import BATCHNORM_MODES, batch_statistics
 from mscvp_lit.types import MVSBatch, NetworkOutput
 
 
@@ -32,6 +34,19 @@ def describe_batch(batch: MVSBatch) -> str:
     return ", ".join(f"{scan}/view{int(v)}" for scan, v in zip(batch["scan"], view_ids))
 
 
+def _check_level_weights(net: nn.Module, loss: nn.Module) -> None:
+    """A loss with per-level weights must have exactly one per trained level (start-up error otherwise)."""
+    weights = getattr(loss, "level_weights", None)
+    levels = getattr(net, "num_levels", None)
+    if weights is None or levels is None or len(weights) == levels:
+        return
+    raise ValueError(
+        f"model.loss.level_weights has {len(weights)} entries {list(weights)} but model.net.num_levels "
+        f"trains {levels} levels: give one weight per level, coarsest first (the paper's omega = "
+        "[0.5, 1.0, 2.0] for 3 levels), or pick a level reading with protocol/levels=..."
+    )
+
+
 class MVSModule(L.LightningModule):
     """Training, validation and test loops for a multi-view stereo network.
 
@@ -40,7 +55,11 @@ class MVSModule(L.LightningModule):
         loss: module ``(output, depth_gt, mask) -> {"total": ..., <term>: ...}``.
         optimizer: partial optimiser factory taking ``params``.
         scheduler: partial LR-scheduler factory taking ``optimizer`` (or None).
-        test_num_levels: pyramid levels used by ``test_step`` (None: the network's training value).
+        test_num_levels: pyramid levels used by ``test_step`` (None: the network's ``eval_num_levels``,
+            which is its training value unless the network config says otherwise).
+        test_batchnorm: "running" (running statistics) or "batch" (each level's whole cost volume supplies
+            the statistics, as the released eval.py scripts normalise) in ``test_step``; None: the
+            network's ``eval_batchnorm`` ("batch" for the ``*_official`` networks, else "running").
         stop_on_nonfinite: raise on a non-finite loss or gradient; otherwise skip the batch with a warning.
         thresholds: error thresholds of the ``thres<t><unit>`` metrics.
         unit: unit suffix of those metric names ("mm" on DTU).
@@ -55,17 +74,24 @@ class MVSModule(L.LightningModule):
         optimizer: Callable[..., torch.optim.Optimizer],
         scheduler: Callable[..., Any] | None = None,
         test_num_levels: int | None = None,
+        test_batchnorm: str | None = None,
         stop_on_nonfinite: bool = True,
         thresholds: tuple[float, ...] = (2.0, 4.0, 8.0),
         unit: str = "mm",
         compile: bool | dict[str, Any] = False,
     ) -> None:
         super().__init__()
+        if test_batchnorm is not None and test_batchnorm not in BATCHNORM_MODES:
+            raise ValueError(
+                f"model.test_batchnorm must be one of {BATCHNORM_MODES} or null, got {test_batchnorm!r}"
+            )
+        _check_level_weights(net, loss)
         thresholds = tuple(float(t) for t in thresholds)
         # plain types only, so that checkpoints load with torch.load(weights_only=True)
         self.save_hyperparameters(
             {
                 "test_num_levels": test_num_levels,
+                "test_batchnorm": test_batchnorm,
                 "stop_on_nonfinite": bool(stop_on_nonfinite),
                 "thresholds": list(thresholds),
                 "unit": str(unit),
@@ -76,7 +102,10 @@ class MVSModule(L.LightningModule):
         self.loss_fn = loss
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
-        self.test_num_levels = test_num_levels
+        self.test_num_levels = (
+            test_num_levels if test_num_levels is not None else getattr(net, "eval_num_levels", None)
+        )
+        self.test_batchnorm = test_batchnorm or getattr(net, "eval_batchnorm", "running")
         self.stop_on_nonfinite = stop_on_nonfinite
         self.val_metrics = PyramidDepthMetrics("val", thresholds, unit)
         self.test_metrics = PyramidDepthMetrics("test", thresholds, unit)
@@ -169,7 +198,8 @@ class MVSModule(L.LightningModule):
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
         start = time.perf_counter()
-        output = self(batch, num_levels=self.test_num_levels)
+        with batch_statistics(self.net) if self.test_batchnorm == "batch" else contextlib.nullcontext():
+            output = self(batch, num_levels=self.test_num_levels)
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
         self.test_seconds += time.perf_counter() - start

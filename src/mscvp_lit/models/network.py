@@ -17,8 +17,10 @@ from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled
 from mscvp_lit.models.components.hypotheses import LevelContext
 from mscvp_lit.models.components.precision import full_precision
 from mscvp_lit.models.components.unet import (
+    BATCHNORM_MODES,
     CostRegularizationUNet,
     RegularizerPolicy,
+    normalises_with_batch_statistics,
     regularize_in_row_bands,
 )
 from mscvp_lit.models.components.warping import HomographyWarper
@@ -44,10 +46,9 @@ class PyramidMVSNet(nn.Module):
         unet: callable ``in_channels -> regulariser policy`` whose ``select(role)`` returns the UNet for a
             plan entry (e.g. a ``functools.partial`` of ``SharedRegularizer``).
         plan: the per-level hypothesis plan (coarsest first).
-        auf: callable ``in_channels -> AUFHead`` (or None) for the level ``auf_stage`` (1 = level L-2).
+        auf: callable ``in_channels -> AUFHead`` (or None) for the plan entry that sets ``auf: true``.
         warping: source-feature warper (default: consistent grid convention).
         num_levels: pyramid levels during training (``forward(num_levels=...)`` may change it).
-        auf_stage: plan stage with the AUF head (0 = coarsest).
         max_warp_elements: without gradients, warp the cost volume in row chunks so that one warped
             chunk holds at most this many elements (None: never chunk).
         max_feature_pixels: without gradients, run the feature extractor on at most this many pixels
@@ -61,6 +62,11 @@ class PyramidMVSNet(nn.Module):
         inference_dtype: "bfloat16" or "float16" runs the learned layers (feature extractor, UNets, AUF
             head) under autocast of that dtype when no gradient is needed; None or "float32": no autocast.
             Training precision is the trainer's (``trainer.precision``).
+        eval_num_levels: pyramid levels this network is evaluated with unless the caller says otherwise
+            (None: ``num_levels``); the released eval.sh scripts use 5.
+        eval_batchnorm: how its BatchNorm layers normalise at evaluation unless the caller says otherwise:
+            "running" (running statistics, ``model.eval()``) or "batch" (the statistics of each level's
+            whole cost volume, as the released eval.py scripts, which never call ``model.eval()``).
 
     Geometry (projections, hypotheses, sampling grids), the softmax over hypotheses, the depth
     expectation and the confidence always run in float32 or float64, outside any autocast region.
@@ -75,14 +81,21 @@ class PyramidMVSNet(nn.Module):
         auf: Callable[[int], AUFHead] | None = None,
         warping: HomographyWarper | None = None,
         num_levels: int = 3,
-        auf_stage: int = 1,
         max_warp_elements: int | None = 2**22,
         max_feature_pixels: int | None = 2**18,
         max_unet_elements: int | None = 2**25,
         memory_format: str = "auto",
         inference_dtype: str | None = None,
+        eval_num_levels: int | None = None,
+        eval_batchnorm: str = "running",
     ) -> None:
         super().__init__()
+        if eval_batchnorm not in BATCHNORM_MODES:
+            raise ValueError(f"eval_batchnorm must be one of {BATCHNORM_MODES}, got {eval_batchnorm!r}")
+        if eval_num_levels is not None and eval_num_levels < len(plan):
+            raise ValueError(
+                f"eval_num_levels={eval_num_levels} is smaller than the plan's {len(plan)} levels"
+            )
         if memory_format not in MEMORY_FORMATS:
             raise ValueError(f"memory_format must be one of {MEMORY_FORMATS}, got {memory_format!r}")
         if inference_dtype not in INFERENCE_DTYPES:
@@ -104,12 +117,15 @@ class PyramidMVSNet(nn.Module):
                 self.regularizers.select(plan.entry(stage).unet_role)
             except ValueError as err:
                 raise ValueError(f"plan entry {stage}: {err}") from err
-        self.auf_stage = auf_stage
         self.auf: AUFHead | None = None
         if auf:  # None or an empty config node (auf=none) mean no AUF head
-            if auf_stage >= num_levels:
-                raise ValueError(f"auf_stage {auf_stage} does not exist with num_levels={num_levels}")
-            self.auf = auf(plan.entry(auf_stage).num_hypotheses)
+            if plan.auf_stage is None:
+                raise ValueError("the network has an AUF head but no plan entry sets auf: true")
+            if plan.auf_stage >= num_levels:
+                raise ValueError(
+                    f"the plan's AUF level {plan.auf_stage} does not exist with num_levels={num_levels}"
+                )
+            self.auf = auf(plan.entry(plan.auf_stage).num_hypotheses)
         self.warping = warping if warping is not None else HomographyWarper()
         self.num_levels = num_levels
         self.max_warp_elements = max_warp_elements
@@ -117,6 +133,8 @@ class PyramidMVSNet(nn.Module):
         self.max_unet_elements = max_unet_elements
         self.memory_format = memory_format
         self.inference_dtype = INFERENCE_DTYPES[inference_dtype]
+        self.eval_num_levels = num_levels if eval_num_levels is None else int(eval_num_levels)
+        self.eval_batchnorm = eval_batchnorm
 
     def uses_channels_last(self, device: torch.device) -> bool:
         """Whether the convolutions run channels-last on ``device`` (``memory_format``, "auto" resolved)."""
@@ -177,10 +195,16 @@ class PyramidMVSNet(nn.Module):
         return cost
 
     def _regularize(self, unet: nn.Module, cost: Tensor) -> Tensor:
-        """Logits [B, D, h, w]; in row bands at inference when the volume is large."""
+        """Logits [B, D, h, w]; in row bands at inference when the volume is large (never with batch-statistics
+        BatchNorm, whose statistics must come from the whole volume)."""
         channels_last = self.uses_channels_last(cost.device)
         with self._learned_layers(cost.device):
-            if self.training or torch.is_grad_enabled() or self.max_unet_elements is None:
+            if (
+                self.training
+                or torch.is_grad_enabled()
+                or self.max_unet_elements is None
+                or normalises_with_batch_statistics(unet)
+            ):
                 return unet(cost, channels_last=channels_last)
             return regularize_in_row_bands(unet, cost, self.max_unet_elements, channels_last=channels_last)
 
@@ -238,15 +262,15 @@ class PyramidMVSNet(nn.Module):
             extrinsics: [B, V, 4, 4] world-to-camera; depth_min, depth_max: [B] (float64).
             num_levels: pyramid levels (None: the training value).
         Returns:
-            NetworkOutput with levels finest first.
+            NetworkOutput with levels coarsest first (plan order); ``depth`` is the finest level's.
         """
         self._check_inputs(images, intrinsics, extrinsics, depth_min)
         num_levels = self.num_levels if num_levels is None else int(num_levels)
         if num_levels < len(self.plan):
             raise ValueError(f"num_levels={num_levels} is smaller than the plan's {len(self.plan)} levels")
-        if self.auf is not None and self.auf_stage >= num_levels:
+        if self.auf is not None and self.plan.auf_stage is not None and self.plan.auf_stage >= num_levels:
             raise ValueError(
-                f"num_levels={num_levels} has no level for the AUF head (stage {self.auf_stage})"
+                f"num_levels={num_levels} has no level for the AUF head (stage {self.plan.auf_stage})"
             )
         batch, views, _, height, width = images.shape
         sizes = pyramid_sizes(height, width, num_levels)
@@ -296,11 +320,10 @@ class PyramidMVSNet(nn.Module):
                 logits=logits,
                 strategy=entry.strategy.name,
             )
-            if self.auf is not None and stage == self.auf_stage:
+            if self.auf is not None and self.plan.carries_auf(stage):
                 with self._learned_layers(logits.device):
                     output["auf_confidence"], output["auf_sigma"] = self.auf(logits)
             levels.append(output)
             previous = output
         confidence = photometric_confidence(levels[-1]["prob"])
-        levels.reverse()
-        return NetworkOutput(depth=levels[0]["depth"], confidence=confidence, levels=levels)
+        return NetworkOutput(depth=levels[-1]["depth"], confidence=confidence, levels=levels)

@@ -1,4 +1,5 @@
-"""Per-level plan: which hypothesis strategy, how many hypotheses and which UNet each level uses."""
+"""Per-level plan: which hypothesis strategy, how many hypotheses, which UNet and whether the AUF head
+each level uses. Plans are written coarsest level first, as the paper numbers its stages."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ from mscvp_lit.models.components.unet import UNET_ROLES
 
 
 class LevelPlan(nn.Module):
-    """One plan entry: a hypothesis strategy and the role of the UNet that regularises the level."""
+    """One plan entry: a hypothesis strategy, the role of the UNet that regularises the level, and
+    whether the network's AUF head (if it has one) filters this level's probabilities."""
 
-    def __init__(self, strategy: HypothesisStrategy, unet: str = "refine") -> None:
+    def __init__(self, strategy: HypothesisStrategy, unet: str = "refine", auf: bool = False) -> None:
         super().__init__()
         if not isinstance(strategy, HypothesisStrategy):
             raise ValueError(
@@ -24,24 +26,32 @@ class LevelPlan(nn.Module):
             raise ValueError(f"unknown UNet role {unet!r} in plan entry; expected one of {UNET_ROLES}")
         self.strategy = strategy
         self.unet_role = unet
+        self.carries_auf = bool(auf)
 
     @property
     def num_hypotheses(self) -> int:
         return self.strategy.num_hypotheses
 
     def extra_repr(self) -> str:
-        return f"unet={self.unet_role!r}"
+        return f"unet={self.unet_role!r}, auf={self.carries_auf}"
 
 
 class HypothesisPlan(nn.Module):
-    """Coarsest-first list of :class:`LevelPlan`; the last entry repeats for extra finer levels."""
+    """Coarsest-first list of :class:`LevelPlan`; the last entry repeats for extra finer levels.
+
+    At most one entry carries the AUF head, at its own stage only (a repeated last entry does not).
+    """
 
     def __init__(self, levels: Sequence[LevelPlan | Mapping[str, Any]]) -> None:
         super().__init__()
         entries = [entry if isinstance(entry, LevelPlan) else LevelPlan(**dict(entry)) for entry in levels]
         if not entries:
             raise ValueError("a hypothesis plan needs at least one level")
+        auf_stages = [stage for stage, entry in enumerate(entries) if entry.carries_auf]
+        if len(auf_stages) > 1:
+            raise ValueError(f"plan entries {auf_stages} all set auf: true; at most one level carries AUF")
         self.levels = nn.ModuleList(entries)
+        self.auf_stage: int | None = auf_stages[0] if auf_stages else None
 
     def __len__(self) -> int:
         return len(self.levels)
@@ -49,3 +59,7 @@ class HypothesisPlan(nn.Module):
     def entry(self, stage: int) -> LevelPlan:
         """The entry used at ``stage`` (0 = coarsest level)."""
         return self.levels[min(stage, len(self.levels) - 1)]  # type: ignore[return-value]
+
+    def carries_auf(self, stage: int) -> bool:
+        """Whether the AUF head filters ``stage`` (only the entry's own stage, never a repetition)."""
+        return self.auf_stage == stage

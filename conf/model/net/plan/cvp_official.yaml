@@ -8,6 +8,7 @@ levels:
       num_hypotheses: 48
   - _target_: mscvp_lit.models.plan.LevelPlan
     unet: refine
+    auf: true
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.EpipolarHypotheses
       num_hypotheses: 8

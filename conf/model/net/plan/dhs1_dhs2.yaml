@@ -1,4 +1,4 @@
-# DHS1 + DHS2 ablation (Table 2): DHS2(32) at every finer level
+# Table 2 row "DHS1+DHS2": DHS2 from stage 2 on, D^2 = 32 at stage 2 and D^3 = 8 at every finer stage.
 _target_: mscvp_lit.models.plan.HypothesisPlan
 levels:
   - _target_: mscvp_lit.models.plan.LevelPlan
@@ -8,6 +8,7 @@ levels:
       num_hypotheses: 48
   - _target_: mscvp_lit.models.plan.LevelPlan
     unet: long_range
+    auf: true
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.VarianceBasedRange
       num_hypotheses: 32
@@ -15,8 +16,9 @@ levels:
       keep_valid: true
   - _target_: mscvp_lit.models.plan.LevelPlan
     unet: refine
+    auf: false
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.VarianceBasedRange
-      num_hypotheses: 32
+      num_hypotheses: 8
       lam: 1.5
       keep_valid: true

@@ -1,4 +1,4 @@
-# MSCVP as released: unclamped DHS2 band, fixed 6.8085 mm DHS3 interval while training
+# MSCVP as released: unclamped DHS2 band, fixed 6.8085 mm DHS3 interval while training, official solve
 _target_: mscvp_lit.models.plan.HypothesisPlan
 levels:
   - _target_: mscvp_lit.models.plan.LevelPlan
@@ -8,6 +8,7 @@ levels:
       num_hypotheses: 48
   - _target_: mscvp_lit.models.plan.LevelPlan
     unet: long_range
+    auf: true
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.VarianceBasedRange
       num_hypotheses: 32
@@ -15,6 +16,7 @@ levels:
       keep_valid: false
   - _target_: mscvp_lit.models.plan.LevelPlan
     unet: refine
+    auf: false
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.EpipolarHypotheses
       num_hypotheses: 8

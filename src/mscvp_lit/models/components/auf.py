@@ -10,8 +10,9 @@ class AUFHead(nn.Module):
     """Confidence f from the regularised logits, and sigma = scale * (alpha_c * (1 - f) + beta_c).
 
     Conv2d 3x3 D->D//3 (no bias), BN, ReLU, Conv2d 1x1 ->1 (no bias), sigmoid. ``alpha_c`` and
-    ``beta_c`` are learned scalars initialised to 1 (the released code; the paper quotes 13 and 9);
-    ``scale`` = 5 is the released code's DTU scale (millimetres).
+    ``beta_c`` are learned scalars. The defaults are the released code's (initialised to 1, ``scale``
+    5, its DTU scale in mm; ``conf/model/net/auf/released.yaml``); the paper's are alpha_c = 13,
+    beta_c = 9, scale 1 (``conf/model/net/auf/paper.yaml``, the default model's).
     """
 
     def __init__(self, in_channels: int, scale: float = 5.0, alpha_init: float = 1.0, beta_init: float = 1.0):

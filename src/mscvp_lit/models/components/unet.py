@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+from collections.abc import Callable, Iterator
 from typing import cast
 
 import torch
@@ -12,6 +13,32 @@ from torch import Tensor, nn
 from mscvp_lit.models.components.bands import balanced_band_rows
 
 UNET_ROLES = ("long_range", "refine")
+BATCHNORM_MODES = ("running", "batch")
+
+
+def normalises_with_batch_statistics(module: nn.Module) -> bool:
+    """Whether any BatchNorm inside ``module`` normalises with the statistics of its input batch."""
+    return any(isinstance(m, nn.modules.batchnorm._BatchNorm) and m.training for m in module.modules())
+
+
+@contextlib.contextmanager
+def batch_statistics(module: nn.Module) -> Iterator[None]:
+    """Every BatchNorm in ``module`` normalises with its input's own statistics, running ones untouched.
+
+    This is how a network normalises when its evaluation script never calls ``model.eval()`` (the released
+    CVP-MVSNet and MSCVP-MVSNet eval.py): at batch size 1, each level's whole cost volume supplies the mean
+    and variance. The running statistics and ``num_batches_tracked`` are not updated, and every layer's
+    mode is restored on exit.
+    """
+    layers = [m for m in module.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    saved = [(m.training, m.track_running_stats) for m in layers]
+    for m in layers:
+        m.training, m.track_running_stats = True, False
+    try:
+        yield
+    finally:
+        for m, (training, track) in zip(layers, saved):
+            m.training, m.track_running_stats = training, track
 
 
 def _folds_batch_norm(bn: nn.BatchNorm3d) -> bool:
