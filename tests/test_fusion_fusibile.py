@@ -289,6 +289,17 @@ def test_writer_records_and_cli_accept_the_preset(
     assert "do not apply to the fusibile method" in capsys.readouterr().err
 
 
+def test_writer_config_selects_the_preset(tmp_path: Path) -> None:
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_writer.yaml")
+    root = OmegaConf.create({"paths": {"output_dir": str(tmp_path)}, "data": {}, "seed": 0, "cb": config})
+    writer = instantiate(root.cb.test_writer, fusion="fusibile", fusion_overrides={"disp_threshold": 0.25})
+    assert writer.fusion_name == "fusibile"
+    assert writer.thresholds == FusibileSettings(conf_threshold=0.8, disp_threshold=0.25, min_views=3)
+
+
 @pytest.mark.gpu
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_cuda_matches_cpu(scene: dict) -> None:

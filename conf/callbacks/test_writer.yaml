@@ -5,8 +5,9 @@ test_writer:
   output_dir: ${paths.output_dir}
   dtu_gt_root: ${oc.select:data.dtu_gt_root,null}
   # cvp: conf > 0.9, 0.5 px, 1 %, >= 3 views | mvsnet: 0.8, 1 px, 1 %, 3 | dynamic: D2HC-RMVSNet check
+  # fusibile: Gipuma's fusibile rule (the paper's): prob >= 0.8, disparity 0.13, >= 3 views, all views
   fusion: cvp
-  # e.g. {conf_threshold: 0.8, min_views: 2}
+  # e.g. {conf_threshold: 0.8, min_views: 2}; fusibile also disp_threshold, shared_intrinsics
   fusion_overrides: null
   write_maps: true
   # camera files, pair list and reference images: `python -m mscvp_lit.fusion --run-dir <run>` re-fuses
