@@ -13,7 +13,8 @@ pixel is kept when *any* rule holds, and the depth is averaged over the sources 
 strictest rule that holds (this is the dynamic consistency check, see ``presets.py``).
 
 Work is done one reference view at a time (memory: a few ``H x W`` tensors per source), in torch, on the
-device the depth maps are on.
+device the depth maps are on. Called through :func:`mscvp_lit.fusion.fuse` (presets ``cvp``, ``mvsnet``,
+``dynamic``).
 """
 
 from __future__ import annotations
