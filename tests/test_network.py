@@ -19,6 +19,7 @@ from mscvp_lit.models.components import (
     UniformFullRange,
     VarianceBasedRange,
 )
+from mscvp_lit.models.components.unet import batch_statistics
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
 
@@ -244,3 +245,38 @@ def test_compiled_network_matches_eager() -> None:
         net.compile_hot_paths()
         compiled = net(*batch)["depth"]
     assert torch.allclose(compiled, eager, atol=1e-3)
+
+
+def _randomise_batchnorm(net: torch.nn.Module) -> None:
+    gen = torch.Generator().manual_seed(3)
+    for m in net.modules():
+        if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+            m.running_mean.normal_(0.0, 0.3, generator=gen)
+            m.running_var.uniform_(0.5, 1.5, generator=gen)
+
+
+def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -> None:
+    """model.test_batchnorm=batch: every BatchNorm normalises with its input's statistics (as a network
+    left in train mode does), whole volumes even where inference would band the UNet, and no running
+    statistic changes."""
+    net = _net("cvp").eval()
+    _randomise_batchnorm(net)
+    before = {k: v.clone() for k, v in net.state_dict().items()}
+    batch = _batch(height=40, width=48)
+    with torch.no_grad():
+        running = net(*batch)
+        net.max_unet_elements = 16 * 8 * 60 * 48  # would band the finest UNet into rows
+        with batch_statistics(net):
+            banded_request = net(*batch)
+        assert not any(m.training for m in net.modules() if isinstance(m, torch.nn.BatchNorm3d))
+        # the reference: a network in train mode (batch statistics), but eval-mode hypotheses
+        reference_net = _net("cvp").eval()
+        reference_net.load_state_dict(before)
+        for m in reference_net.modules():
+            if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+                m.train()
+        reference = reference_net(*batch)
+    for key, value in net.state_dict().items():
+        assert torch.equal(value, before[key]), key
+    torch.testing.assert_close(banded_request["depth"], reference["depth"], rtol=0, atol=1e-3)
+    assert (banded_request["depth"] - running["depth"]).abs().max() > 1.0  # the mode matters

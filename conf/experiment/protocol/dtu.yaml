@@ -24,3 +24,7 @@ trainer:
 
 data:
   batch_size: 8
+
+callbacks:
+  test_writer:
+    fusion: fusibile

@@ -1,5 +1,6 @@
-# CVP-MVSNet: DHS1(48) at the coarsest level, DHS3(8) at every finer level (coarsest first; the last entry
-# repeats). The AUF head, where a network has one (Table 3 "CVP-MS-Auf" style rows), filters stage 2.
+# CVP-MVSNet's strategies: DHS1(48) at the coarsest stage, DHS3(8) at every finer stage (coarsest first; the
+# last entry repeats). UNet roles as in every row (long range for stages 1-2, refine after), which only
+# matter with U^2Net (Table 3 "CVP-U^2Net"); an AUF head, where a network has one, filters stage 2.
 # train_interval null: the geometric 1-pixel interval also while training (the released code: 6.8085 mm on DTU)
 _target_: mscvp_lit.models.plan.HypothesisPlan
 levels:
@@ -9,8 +10,18 @@ levels:
       _target_: mscvp_lit.models.components.hypotheses.UniformFullRange
       num_hypotheses: 48
   - _target_: mscvp_lit.models.plan.LevelPlan
-    unet: refine
+    unet: long_range
     auf: true
+    strategy:
+      _target_: mscvp_lit.models.components.hypotheses.EpipolarHypotheses
+      num_hypotheses: 8
+      pixel_interval: 1.0
+      train_interval: null
+      test_interval: null
+      solver: least_squares
+  - _target_: mscvp_lit.models.plan.LevelPlan
+    unet: refine
+    auf: false
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.EpipolarHypotheses
       num_hypotheses: 8
