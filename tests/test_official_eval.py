@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mscvp_lit.data.io import read_pfm
 from helpers import REPO, SHARED, cli_env
+from mscvp_lit.data.io import read_pfm
 
 FIXTURE = SHARED / "fixtures" / "official_eval"
 DTU_MINI = SHARED / "data" / "dtu_scan24_mini"
