@@ -1,23 +1,38 @@
-# The mscvp_lit app: `python -m mscvp_lit [overrides]`.
+# The mscvp_lit app: `python -m mscvp_lit [overrides]` (`--help` lists the groups and flags).
 # Default: the paper's final model (MSCVP-MVSNet, "Ours") trained and tested on built-in synthetic scenes.
+# The top-level keys are typed (mscvp_lit/schema.py), and experiment/table/debug must name an existing
+# file: a typo stops the run before it starts.
 defaults:
+  - app_schema
   - _self_
   - paths: default
   - data: synthetic
   - model: mscvp
-  - trainer: synthetic
+  - trainer: default
   - logger: wandb
-  - callbacks: synthetic
+  - callbacks: default
+  # the schedule and fusion preset of the chosen data (conf/schedule/<data>.yaml), before any experiment
+  - optional schedule@_global_: ${data}
   - hydra: default
-  - optional experiment: null
-  - optional table: null
-  - optional debug: null
+  - experiment: null
+  - table: null
+  - debug: null
 
 task_name: mscvp
+# the run's name in metrics.json, the loggers and the tables (experiments name their row)
+experiment_name: ${task_name}
+tags: []
 train: true
 test: true
 # resume (train: true) or evaluate (train: false) from this Lightning checkpoint
 ckpt_path: null
+# start from these weights (a converted official checkpoint or any Lightning checkpoint of this
+# network) without its optimiser state or epoch: fine-tuning; init_strict=false tolerates missing keys
+init_from: null
+init_strict: true
 seed: 42
 # stop on a non-finite loss (false: skip that batch with a warning)
 stop_on_nonfinite_loss: true
+# layout of the built-in scenes (dtu | blendedmvs) when they stand in for an experiment's data
+# (debug=smoke): BlendedMVS experiments set blendedmvs, so that its loader runs
+synthetic_layout: dtu

@@ -16,7 +16,7 @@ from lightning.pytorch.loggers import WandbLogger
 from torch.utils.data import DataLoader, Dataset
 
 from mscvp_lit.callbacks import TestTimeWriter
-from mscvp_lit.data.io import read_pfm
+from mscvp_lit.data.io import DataFormatError, read_pfm
 from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
 from mscvp_lit.evaluation.gt_depth import backproject_depth
 from test_fusion import make_scene
@@ -230,7 +230,7 @@ def test_missing_dtu_ground_truth_fails_before_testing(tmp_path: Path) -> None:
     scenes = build_scans()
     gt_root = tmp_path / "dtu_gt"
     write_dtu_gt(gt_root, 1, scenes["scan1"])
-    with pytest.raises(FileNotFoundError, match=r"scan2.*stl002_total\.ply"):
+    with pytest.raises(DataFormatError, match=r"stl002_total\.ply.*scan2.*incomplete"):
         run_test(tmp_path, scenes, dtu_gt_root=str(gt_root))
     assert not (tmp_path / "run" / "depth").exists()
 

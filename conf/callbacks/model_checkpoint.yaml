@@ -25,3 +25,9 @@ last_checkpoint:
   enable_version_counter: false
   every_n_train_steps: null
   save_on_train_epoch_end: null
+# ... and on_exception.ckpt when fitting stops on an error or an interrupt (removed after a fit that ends
+# normally): resume from it with ckpt_path=<run>/checkpoints/on_exception.ckpt
+on_exception_checkpoint:
+  _target_: mscvp_lit.checkpoints.FitExceptionCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: on_exception

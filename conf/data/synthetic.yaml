@@ -34,8 +34,8 @@ num_test_scenes: 2
 num_views: 10
 num_lights: 7
 scene_seed: 0
-# dtu | blendedmvs
-layout: dtu
+# dtu | blendedmvs (default: the top-level synthetic_layout, which BlendedMVS experiments set)
+layout: ${oc.select:synthetic_layout,dtu}
 train_lights: [0, 3, 6]
 val_lights: [3]
 depth_num_planes: 256

@@ -1,6 +1,9 @@
 # @package _global_
-# Makes any run tiny: a few steps on small built-in synthetic scenes, on the CPU, CSV logging only.
-# e.g. `python -m mscvp_lit experiment=ablation_ms_u2net debug=smoke`, `python -m mscvp_lit -m table=table3 debug=smoke`
+# Makes any run tiny: a few steps at 160x128, on the CPU, CSV logging only. It runs on the data named on
+# the command line (`data=blendedmvs data.root=... debug=smoke`), else on the built-in synthetic scenes
+# (in the layout of the experiment's data, `synthetic_layout`), so that
+# `python -m mscvp_lit experiment=ablation_ms_u2net debug=smoke` and `-m table=table3 debug=smoke` need
+# no download. Only keys every DataModule accepts are set here.
 defaults:
   - override /data: synthetic
   - override /logger: csv
@@ -18,6 +21,15 @@ trainer:
   log_every_n_steps: 1
 data:
   num_workers: 0
+  pin_memory: false
+  persistent_workers: false
   batch_size: 1
-  # 128 rows keep 7-level evaluations (Table 4) possible
-  image_size: [128, 160]
+  val_batch_size: null
+  test_batch_size: 1
+  # every split resized to 160x128 (K follows); 128 rows keep 7-level evaluations (Table 4) possible
+  train_resize: [128, 160]
+  train_crop: null
+  val_resize: [128, 160]
+  val_crop: null
+  test_resize: [128, 160]
+  test_crop: null

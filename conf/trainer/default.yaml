@@ -14,3 +14,6 @@ gradient_clip_val: null
 deterministic: warn
 benchmark: false
 enable_model_summary: false
+# checkpoints are written to a temporary file and renamed: a failed save leaves no truncated file
+plugins:
+  - _target_: mscvp_lit.checkpoints.AtomicCheckpointIO

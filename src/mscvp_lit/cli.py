@@ -6,6 +6,7 @@ writes ``metrics.json`` and the resolved config into the run's output dir, and p
 
 from __future__ import annotations
 
+import difflib
 import json
 import logging
 import math
@@ -14,12 +15,15 @@ import sys
 import time
 import traceback
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException, MissingConfigException
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from mscvp_lit.config import (
     ConfigError,
@@ -28,6 +32,7 @@ from mscvp_lit.config import (
     instantiate_node,
     validate_config,
 )
+from mscvp_lit.data.io import DataFormatError, atomic_open
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -42,9 +47,40 @@ def _quiet_libraries() -> None:
 
 
 def _write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, sort_keys=True, default=_jsonable))
-    os.replace(tmp, path)
+    with atomic_open(path, "w", durable=True) as handle:
+        handle.write(json.dumps(payload, indent=2, sort_keys=True, default=_jsonable))
+
+
+@dataclass
+class _Progress:
+    """What a run has reached, for the failure record: its trainer, callbacks and metrics so far."""
+
+    metrics: dict[str, Any] = field(default_factory=dict)
+    trainer: Any = None
+    callbacks: list[Any] = field(default_factory=list)
+
+    def collect(self) -> dict[str, Any]:
+        """The val/test metrics logged so far (also those of a fit that stopped)."""
+        logged = getattr(self.trainer, "callback_metrics", None) or {}
+        found = {k: v for k, v in logged.items() if k.startswith(("val/", "test/"))}
+        return {**found, **self.metrics}
+
+    def exception_checkpoint(self) -> Path | None:
+        from mscvp_lit.checkpoints import FitExceptionCheckpoint
+
+        for callback in self.callbacks:
+            if isinstance(callback, FitExceptionCheckpoint) and Path(callback.ckpt_path).is_file():
+                return Path(callback.ckpt_path)
+        return None
+
+
+def _choice(group: str) -> str | None:
+    """The option chosen for a config group (``model/net``), when running under Hydra."""
+    try:
+        value = HydraConfig.get().runtime.choices.get(group)
+    except ValueError:
+        return None
+    return None if value is None else str(value)
 
 
 def _jsonable(value: Any) -> Any:
@@ -80,36 +116,75 @@ def _checkpoint_to_test(trainer: Any, cfg: DictConfig) -> str | None:
     return cfg.get("ckpt_path")
 
 
-def run(cfg: DictConfig) -> dict[str, Any]:
-    """Train and/or test as configured; returns the metrics.json payload."""
+def _load_checkpoints(cfg: DictConfig, model: Any) -> None:
+    """Check ``ckpt_path`` and load ``init_from`` before anything is trained (CheckpointError)."""
+    from mscvp_lit.checkpoints import check_checkpoint, load_initial_weights
+
+    net_choice = _choice("model/net")
+    init_from, ckpt_path = cfg.get("init_from"), cfg.get("ckpt_path")
+    if init_from is not None:
+        if ckpt_path is not None:
+            raise ConfigError(
+                f"init_from={init_from} and ckpt_path={ckpt_path} are both set: ckpt_path resumes a "
+                "training (or evaluates a checkpoint), init_from starts one from other weights; keep one"
+            )
+        left = load_initial_weights(model, init_from, strict=bool(cfg.init_strict), net_choice=net_choice)
+        if left:
+            log.warning(
+                "init_from=%s: %d parameter(s) keep their initial values, first %s",
+                init_from,
+                len(left),
+                left[0],
+            )
+    if ckpt_path is not None:
+        check_checkpoint(
+            ckpt_path, model, key="ckpt_path", net_choice=net_choice, resume=bool(cfg.get("train"))
+        )
+
+
+def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
+    """Train and/or test as configured; returns the metrics.json payload.
+
+    Everything that can be checked before training is (the config, the checkpoints, every split's data,
+    the pyramid levels against the image sizes, the DTU ground truth); ``progress`` records how far the
+    run got, for the failure record.
+    """
     import lightning as L
 
+    from mscvp_lit.preflight import check_run_inputs
+
+    progress = progress if progress is not None else _Progress()
     start = time.perf_counter()
     output_dir = Path(cfg.paths.output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     validate_config(cfg)
     if _is_rank_zero():
-        (output_dir / "config_resolved.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        with atomic_open(output_dir / "config_resolved.yaml") as handle:
+            handle.write(OmegaConf.to_yaml(cfg, resolve=True))
 
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule = instantiate_node(cfg, "data")
     model = instantiate_node(cfg, "model")
     if cfg.get("stop_on_nonfinite_loss") is not None:
         model.stop_on_nonfinite = bool(cfg.stop_on_nonfinite_loss)
+    _load_checkpoints(cfg, model)
     callbacks = instantiate_collection(cfg, "callbacks")
+    progress.callbacks = callbacks
+    check_run_inputs(datamodule, model, callbacks, train=bool(cfg.get("train")), test=bool(cfg.get("test")))
     loggers = instantiate_collection(cfg, "logger")
     trainer = instantiate_node(
         cfg, "trainer", callbacks=callbacks, logger=loggers or False, default_root_dir=str(output_dir)
     )
+    progress.trainer = trainer
     for logger in loggers:
         if hasattr(logger, "log_hyperparams"):
             logger.log_hyperparams(OmegaConf.to_container(cfg, resolve=True))
 
-    if not cfg.get("train") and cfg.get("ckpt_path") is None:
+    if not cfg.get("train") and cfg.get("ckpt_path") is None and cfg.get("init_from") is None:
         log.warning(
             "train=false without ckpt_path: testing the freshly initialised network (seed %s)", cfg.seed
         )
-    metrics: dict[str, Any] = {}
+    metrics = progress.metrics
     if cfg.get("train"):
         trainer.fit(model=model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
         metrics.update({k: v for k, v in trainer.callback_metrics.items() if k.startswith("val/")})
@@ -167,11 +242,12 @@ def _print_summary(payload: dict[str, Any], output_dir: Path) -> None:
     Console(stderr=False).print(table)
 
 
-def _write_failure(cfg: DictConfig, err: BaseException) -> None:
+def _write_failure(cfg: DictConfig, err: BaseException, progress: _Progress | None = None) -> None:
     try:
         output_dir = Path(cfg.paths.output_dir)
         output_dir.mkdir(parents=True, exist_ok=True)
         peak_bytes, peak_kind = peak_memory()
+        metrics = progress.collect() if progress is not None else {}
         _write_json_atomic(
             output_dir / "metrics.json",
             {
@@ -179,7 +255,7 @@ def _write_failure(cfg: DictConfig, err: BaseException) -> None:
                 "seed": int(cfg.get("seed", 0)),
                 "status": "failed",
                 "error": f"{type(err).__name__}: {err}",
-                "metrics": {},
+                "metrics": {k: _finite_or_none(v) for k, v in sorted(metrics.items())},
                 "wall_time_s": None,
                 "peak_memory_bytes": peak_bytes,
                 "peak_memory_kind": peak_kind,
@@ -208,23 +284,36 @@ def _close_wandb() -> None:
             wandb.finish()
 
 
+def user_message(err: BaseException, saved: Path | None = None) -> str:
+    """One paragraph for an error the user can fix: what is wrong, where, and how to fix it."""
+    message = str(err).rstrip(".")
+    hint = getattr(err, "hint", None)
+    if hint:
+        message += f". To fix: {hint}"
+    if saved is not None:
+        message += f". The progress so far is saved: resume with ckpt_path={saved}"
+    return f"mscvp_lit: error: {message}."
+
+
 @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="main")
-def main(cfg: DictConfig) -> float | None:
-    """Entry point; returns the final test (or val) MAE for Hydra sweepers."""
+def _app(cfg: DictConfig) -> float | None:
+    """The Hydra task; returns the final test (or val) MAE for Hydra sweepers."""
+    from mscvp_lit.checkpoints import CheckpointError
     from mscvp_lit.models.module import NonFiniteLossError
 
     _quiet_libraries()
+    progress = _Progress()
     try:
-        payload = run(cfg)
-    except (ConfigError, NonFiniteLossError) as err:
-        _write_failure(cfg, err)
+        payload = run(cfg, progress)
+    except (ConfigError, DataFormatError, CheckpointError, NonFiniteLossError) as err:
+        _write_failure(cfg, err, progress)
         _close_wandb()
-        print(f"mscvp_lit: error: {err}", file=sys.stderr)
+        print(user_message(err, progress.exception_checkpoint()), file=sys.stderr)
         if _is_multirun():
             return None
         raise SystemExit(2) from None
     except Exception as err:
-        _write_failure(cfg, err)
+        _write_failure(cfg, err, progress)
         _close_wandb()
         if _is_multirun():  # one failed job must not stop the sweep; it is recorded as failed
             traceback.print_exc()
@@ -232,6 +321,56 @@ def main(cfg: DictConfig) -> float | None:
         raise
     _close_wandb()
     return payload["metrics"].get("test/mae", payload["metrics"].get("val/mae"))
+
+
+_DETAIL_PREFIXES = ("full_key:", "object_type=", "reference_type=", "Set the environment variable")
+
+
+def describe_compose_error(err: BaseException) -> str:
+    """One line for a configuration Hydra could not compose (unknown option, wrong type, bad key)."""
+    if isinstance(err, MissingConfigException) and err.missing_cfg_file and err.options:
+        group, _, name = str(err.missing_cfg_file).rpartition("/")
+        if group:
+            options = sorted(str(o) for o in err.options)
+            close = difflib.get_close_matches(name, options, n=1)
+            guess = f" (did you mean {group}={close[0]}?)" if close else ""
+            return f"unknown {group} '{name}'{guess}; choose one of: {', '.join(options)}"
+    lines = []
+    for part in (err, err.__cause__):
+        if part is None:
+            continue
+        for line in str(part).splitlines():
+            line = line.strip().rstrip(".")
+            if line and not line.startswith(_DETAIL_PREFIXES) and line not in lines:
+                lines.append(line)
+    if lines and lines[0].startswith("Error merging override "):
+        lines[0] = lines[0].removeprefix("Error merging override ") + ":"
+        return " ".join(lines)
+    return "; ".join(lines) or type(err).__name__
+
+
+def main() -> None:
+    """``python -m mscvp_lit``: the Hydra app. A configuration Hydra cannot compose stops it with one
+    paragraph and exit status 2, like every other configuration or data error (``HYDRA_FULL_ERROR=1``
+    shows Hydra's own report instead)."""
+    user_full_error = "HYDRA_FULL_ERROR" in os.environ
+    if not user_full_error:
+        os.environ["HYDRA_FULL_ERROR"] = "1"  # composition errors then reach this function
+    try:
+        _app()
+    except (HydraException, OmegaConfBaseException) as err:
+        if user_full_error:
+            raise
+        print(f"mscvp_lit: error: {describe_compose_error(err)}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except Exception:
+        if user_full_error:
+            raise
+        traceback.print_exc()
+        raise SystemExit(1) from None
+    finally:
+        if not user_full_error:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
 
 
 if __name__ == "__main__":

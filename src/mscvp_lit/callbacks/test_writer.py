@@ -37,6 +37,7 @@ from mscvp_lit.callbacks.records import ViewRecord, records_from_batch
 from mscvp_lit.callbacks.scan_fusion import fuse_records, gt_depth_metrics
 from mscvp_lit.data.io import (
     CameraFile,
+    DataFormatError,
     write_bytes_atomic,
     write_cam_file,
     write_image,
@@ -197,22 +198,37 @@ class TestTimeWriter(L.Callback):
     # ----------------------------------------------------------------------------------- hooks
     def on_test_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         self._reset()
+        datamodule = getattr(trainer, "datamodule", None)
+        self.check_test_inputs(datamodule, self._test_dataset(trainer))
+
+    def check_test_inputs(self, datamodule: Any, dataset: Any = None) -> None:
+        """Check the DTU ground truth of every test scan (the app calls it before training, too).
+
+        Raises :class:`DataFormatError` naming the missing folder or file.
+        """
         if self.dtu_gt_root is None:
             # a DataModule that knows its ground truth (e.g. the generated synthetic scenes) provides it
-            provided = getattr(getattr(trainer, "datamodule", None), "dtu_gt_root", None)
+            provided = getattr(datamodule, "dtu_gt_root", None)
             self.dtu_gt_root = Path(provided) if provided else None
         if self.dtu_gt_root is None or not self.fuse_points:
             return
+        hint = (
+            "point data.dtu_gt_root at the DTU evaluation data (Points/stl, ObsMask), or set "
+            "data.dtu_gt_root=null to test without point-cloud metrics"
+        )
         if not self.dtu_gt_root.is_dir():
-            raise FileNotFoundError(f"dtu_gt_root {self.dtu_gt_root} does not exist")
-        dataset = self._test_dataset(trainer)
+            raise DataFormatError(self.dtu_gt_root, "the DTU ground-truth folder does not exist", hint=hint)
+        if dataset is None:
+            dataset = getattr(datamodule, "test_dataset", None)
         for scan in getattr(dataset, "scans", None) or []:
             if self._uses_dtu_gt(scan):
                 missing = missing_gt_files(self.dtu_gt_root, scan)
                 if missing:
-                    raise FileNotFoundError(
-                        f"DTU ground truth for {scan} incomplete under {self.dtu_gt_root}: missing "
-                        + ", ".join(str(p) for p in missing)
+                    raise DataFormatError(
+                        missing[0],
+                        f"DTU ground truth of {scan} is incomplete: missing "
+                        + ", ".join(str(p) for p in missing),
+                        hint=hint,
                     )
 
     def on_test_batch_end(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +11,7 @@ import torch
 from mscvp_lit.compat.builders import faithful_network
 from mscvp_lit.compat.keys import check_variant
 from mscvp_lit.compat.model import official_to_project_state_dict
+from mscvp_lit.data.io import atomic_open
 
 # the LightningModule ``MVSModule`` holds the network as ``self.net``
 LIGHTNING_NET_PREFIX = "net."
@@ -70,13 +70,6 @@ def convert_official_checkpoint(
         "hyper_parameters": {"official_variant": variant, "net_config": FAITHFUL_NET_CONFIG[variant]},
     }
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        torch.save(payload, tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(target, "wb", durable=True) as handle:
+        torch.save(payload, handle)
     return target

@@ -25,7 +25,7 @@ import lightning as L
 from torch.utils.data import DataLoader
 
 from .dataset import DepthPolicy, MVSDataset, OnBadSample, Validation
-from .io import DTU_NUM_DEPTH_PLANES, read_scan_list
+from .io import DTU_NUM_DEPTH_PLANES, DataFormatError, read_scan_list
 from .layouts import BlendedMVSLayout, DTUTestLayout, DTUTrainLayout, Layout, MVSNetFolderLayout
 from .splits import DTU_TEST_SCANS, DTU_TRAIN_SCANS, DTU_VAL_SCANS, dtu_scan_name
 from .synthetic import SyntheticParams, ensure_generated, scan_name
@@ -270,10 +270,18 @@ class BlendedMVSDataModule(MVSDataModule):
     def _source(self, split: str) -> tuple[Layout, list[str], DepthPolicy]:
         root = self._require_root()
         explicit = self.explicit[split]
-        scans = (
-            [str(s) for s in explicit] if explicit is not None else read_scan_list(root / self.lists[split])
-        )
-        return BlendedMVSLayout(root), scans, "optional" if split == "test" else "required"
+        depth: DepthPolicy = "optional" if split == "test" else "required"
+        if explicit is not None:
+            return BlendedMVSLayout(root), [str(s) for s in explicit], depth
+        try:
+            scans = read_scan_list(root / self.lists[split])
+        except DataFormatError as err:
+            err.hint = (
+                f"write the list (one scan folder per line), point data.{split}_list at another one, or "
+                f"name the scans: data.{split}_scans=[...]"
+            )
+            raise
+        return BlendedMVSLayout(root), scans, depth
 
 
 class MVSNetFolderDataModule(MVSDataModule):

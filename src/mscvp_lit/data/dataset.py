@@ -6,10 +6,12 @@ lighting condition. Every file a sample needs is checked when the dataset is bui
 * ``validate="quick"``: files exist; cameras, pair files and PFM headers parse; image and depth sizes
   (from the PNG/JPEG/PFM headers) agree; K fits the image; the crop fits.
 * ``validate="full"``: also decodes every image and depth map (corrupt pixels, NaN / inf / negative
-  depth). Problems that only show when loading (after ``quick``) raise :class:`DataFormatError` then.
+  depth).
 
 A problem raises :class:`DataFormatError` naming the file and what is wrong (``on_bad_sample="error"``),
-or (``"skip"``) drops the samples that need that file with a :class:`BadSampleWarning` naming it.
+or (``"skip"``) drops the samples that need that file with a :class:`BadSampleWarning` naming it. The
+same holds for problems that only show when a sample is loaded (pixel payloads after ``quick``): in skip
+mode the sample is replaced by the next good one, with a warning naming the file.
 
 Items follow :class:`mscvp_lit.types.MVSBatch` without the batch dimension (``V`` views, reference first)::
 
@@ -163,8 +165,15 @@ class MVSDataset(Dataset):
         self._image_sizes: dict[Path, tuple[int, int]] = {}
         self._camera_errors: dict[Path, DataFormatError] = {}
         self._problem_counts: dict[tuple[Path, str], tuple[DataFormatError, int]] = {}
+        self._load_failures: set[int] = set()
         self.samples: list[Sample] = self._build(list(dict.fromkeys(str(s) for s in scans)), depth)
         self.has_depth: bool = self._has_depth
+
+    @property
+    def _views_key(self) -> str:
+        """The config key of this split's views per sample, for hints (``name`` ends in the split)."""
+        split = self.name.rsplit(".", 1)[-1]
+        return f"data.{split}_views" if split in ("train", "val", "test") else "num_views"
 
     # --------------------------------------------------------------------------------------- building
 
@@ -184,7 +193,11 @@ class MVSDataset(Dataset):
         samples = self._check_files(candidates)
         self._report()
         if not samples:
-            raise ValueError(f"{self.name}: no valid samples in scans {scans} ({self.layout.describe()})")
+            raise DataFormatError(
+                self.layout.root,
+                f"{self.name}: no valid samples in scans {scans} ({self.layout.describe()})",
+                hint="check the scan names (the data.*_scans or split list keys) and the warnings above",
+            )
         log.info("%s: %d samples from %d scans", self.name, len(samples), len({s.scan for s in samples}))
         return samples
 
@@ -209,6 +222,8 @@ class MVSDataset(Dataset):
                     pair_path,
                     f"scan {scan}: view {ref} has {len(sources)} source views, {need} needed",
                     lines[ref],
+                    hint=f"use fewer views per sample ({self._views_key}={len(sources) + 1} or less), or "
+                    "set data.on_bad_sample=skip to leave out the reference views with too few sources",
                 )
                 self._problem(too_few, len(layout.lights))
                 continue
@@ -253,7 +268,12 @@ class MVSDataset(Dataset):
             for scan in missing:
                 count = sum(s.scan == scan for s in candidates)
                 self._problem(
-                    DataFormatError(self.layout.scan_dir(scan), f"scan {scan}: no ground-truth depth folder"),
+                    DataFormatError(
+                        self.layout.scan_dir(scan),
+                        f"scan {scan}: no ground-truth depth folder",
+                        hint="training and validation need ground-truth depth: add it, list the scan for "
+                        "testing only, or set data.on_bad_sample=skip to leave it out",
+                    ),
                     count,
                 )
             return True, [s for s in candidates if s.scan not in missing]
@@ -322,11 +342,16 @@ class MVSDataset(Dataset):
                     self.layout.camera_file(sample.scan, view),
                     f"principal point ({k[0, 2]:.1f}, {k[1, 2]:.1f}) lies outside the {width}x{height} image "
                     f"{path.name}: K is for a different image size",
+                    hint="write K for the image's own size (scale its first two rows with the image), "
+                    "or set data.on_bad_sample=skip",
                 )
             try:
                 self.transform.output_size(height, width)
             except ValueError as err:
-                return DataFormatError(path, str(err))
+                split = self._views_key.removesuffix("_views")
+                return DataFormatError(
+                    path, str(err), hint=f"make {split}_crop fit the image (or {split}_crop=null)"
+                )
         ref_path = self.layout.image_file(sample.scan, sample.view_ids[0], sample.light)
         if len(set(sizes)) > 1:
             return DataFormatError(
@@ -389,10 +414,40 @@ class MVSDataset(Dataset):
         height, width = self._image_sizes[self.layout.image_file(scan, view, light)]
         return self.transform.intrinsics(cam.intrinsic, height, width), cam.extrinsic.copy()
 
+    def output_sizes(self) -> set[tuple[int, int]]:
+        """The (height, width) of the samples after the transform (one size unless the scans differ)."""
+        sizes = set()
+        for sample in self.samples:
+            path = self.layout.image_file(sample.scan, sample.view_ids[0], sample.light)
+            sizes.add(self.transform.output_size(*self._image_sizes[path]))
+        return sizes
+
     def __len__(self) -> int:
         return len(self.samples)
 
     def __getitem__(self, index: int) -> dict[str, Any]:
+        if self.on_bad_sample == "error":
+            return self._load(index)
+        # skip mode: a sample whose files fail to load is replaced by the next one that loads
+        for offset in range(len(self.samples)):
+            candidate = (index + offset) % len(self.samples)
+            if candidate in self._load_failures:
+                continue
+            try:
+                return self._load(candidate)
+            except DataFormatError as err:
+                self._load_failures.add(candidate)
+                sample = self.samples[candidate]
+                warnings.warn(
+                    f"{self.name}: skipping sample {sample.scan}/view{sample.view_ids[0]}: {err}",
+                    BadSampleWarning,
+                    stacklevel=2,
+                )
+        raise DataFormatError(
+            self.layout.root, f"{self.name}: none of the {len(self.samples)} samples could be loaded"
+        )
+
+    def _load(self, index: int) -> dict[str, Any]:
         sample = self.samples[index]
         images, intrinsics, extrinsics = [], [], []
         for view in sample.view_ids:

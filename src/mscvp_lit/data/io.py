@@ -7,6 +7,7 @@ renames it into place, so an interrupted write never leaves a half-written file 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -25,30 +26,85 @@ DTU_NUM_DEPTH_PLANES = 256
 """DTU convention: depth_max = depth_min + 256 * depth_interval."""
 
 
-class DataFormatError(ValueError):
-    """A data file is missing, unreadable or malformed. The message names the file and the problem."""
+DEFAULT_DATA_HINT = (
+    "fix or replace the file, or set data.on_bad_sample=skip to leave out the samples that need it"
+)
 
-    def __init__(self, path: str | os.PathLike[str], problem: str, line: int | None = None) -> None:
+
+class DataFormatError(ValueError):
+    """A data file is missing, unreadable or malformed. The message names the file and the problem;
+    ``hint`` says how to fix it (shown by the app after the message)."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        problem: str | None = None,
+        line: int | None = None,
+        hint: str | None = None,
+    ) -> None:
+        if problem is None:
+            # a DataLoader worker re-raises as ``type(message)``: keep the type, recover the message
+            path, problem, line = _from_worker_message(str(path))
         self.path = Path(path)
         self.problem = problem
         self.line = line
+        self.hint = hint or DEFAULT_DATA_HINT
         where = f"{self.path}:{line}" if line is not None else str(self.path)
         super().__init__(f"{where}: {problem}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.path, self.problem, self.line, self.hint))
+
+
+def _from_worker_message(message: str) -> tuple[str, str, int | None]:
+    """(path, problem, line) from the text torch's DataLoader builds around a worker's error: its last
+    line is ``...DataFormatError: <path>[:<line>]: <problem>``."""
+    last = next(
+        (ln for ln in reversed(message.splitlines()) if "DataFormatError: " in ln), message.splitlines()[-1]
+    )
+    text = last.split("DataFormatError: ", 1)[-1]
+    where, _, problem = text.partition(": ")
+    path, _, line = where.rpartition(":")
+    if path and line.isdigit():
+        return path, problem or text, int(line)
+    return where, problem or text, None
 
 
 # --------------------------------------------------------------------------------------------- atomic
 
 
+def _umask() -> int:
+    status = Path("/proc/self/status")
+    with contextlib.suppress(OSError, ValueError):
+        for line in status.read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)  # elsewhere the only way to read it is to set it
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
-def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO]:
-    """Open a temporary file next to ``path``; on success rename it to ``path``, on error remove it."""
+def atomic_open(
+    path: str | os.PathLike[str], mode: str = "w", durable: bool = False, newline: str | None = None
+) -> Iterator[IO]:
+    """Open a temporary file next to ``path``; on success rename it to ``path``, on error remove it.
+
+    The file gets the mode a plain ``open`` would give it (0666 minus the umask; ``mkstemp`` alone
+    makes it 0600). ``durable`` also flushes it to disk before the rename (checkpoints, metrics);
+    ``newline`` is ``open``'s (text modes).
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     tmp = Path(tmp_name)
     try:
-        with os.fdopen(fd, mode) as handle:
+        os.fchmod(fd, 0o666 & ~_umask())
+        with os.fdopen(fd, mode, newline=newline) as handle:
             yield handle
+            if durable:
+                handle.flush()
+                os.fsync(handle.fileno())
         os.replace(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -303,8 +359,8 @@ def write_cam_file(path: str | os.PathLike[str], camera: CameraFile) -> None:
 def read_pair_file(path: str | os.PathLike[str]) -> dict[int, list[tuple[int, float]]]:
     """Read an MVSNet pair.txt: view id -> [(source id, score), ...] best first, in file order.
 
-    Checks the view count, duplicate reference ids, the source count on each line, and that no view is
-    its own source. Raises :class:`DataFormatError` naming the file and line.
+    Checks the view count, duplicate reference ids, the source count on each line, that no view is its
+    own source and that no source is listed twice. Raises :class:`DataFormatError` naming the file and line.
     """
     path = Path(path)
     try:
@@ -363,6 +419,8 @@ def read_pair_file(path: str | os.PathLike[str]) -> dict[int, list[tuple[int, fl
                 raise DataFormatError(path, f"view {ref} lists itself as a source", line=src_no)
             if src < 0:
                 raise DataFormatError(path, f"negative source view id {src}", line=src_no)
+            if any(src == seen for seen, _ in sources):
+                raise DataFormatError(path, f"view {ref} lists source view {src} twice", line=src_no)
             sources.append((src, score))
         pairs[ref] = sources
     return pairs
@@ -426,39 +484,49 @@ def read_image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
     path = Path(path)
     try:
         with path.open("rb") as handle:
-            head = handle.read(65536)
+            head = handle.read(24)
+            if head[:8] == b"\x89PNG\r\n\x1a\n":
+                if len(head) < 24 or head[12:16] != b"IHDR":
+                    raise DataFormatError(path, "corrupt PNG header")
+                width, height = struct.unpack(">II", head[16:24])
+                return int(height), int(width)
+            if head[:2] == b"\xff\xd8":
+                return _jpeg_size(path, handle)
     except OSError as err:
         raise DataFormatError(path, f"cannot read image file ({err.strerror or err})") from err
-    if head[:8] == b"\x89PNG\r\n\x1a\n":
-        if len(head) < 24 or head[12:16] != b"IHDR":
-            raise DataFormatError(path, "corrupt PNG header")
-        width, height = struct.unpack(">II", head[16:24])
-        return int(height), int(width)
-    if head[:2] == b"\xff\xd8":
-        return _jpeg_size(path, head)
     raise DataFormatError(path, "not a PNG or JPEG image (bad signature)")
 
 
-def _jpeg_size(path: Path, head: bytes) -> tuple[int, int]:
+_JPEG_FRAME_MARKERS = frozenset(
+    {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
+)
+
+
+def _jpeg_size(path: Path, handle: IO[bytes]) -> tuple[int, int]:
+    """Walk the JPEG segments from the start of the file (skipping EXIF, ICC, ... of any size) to the
+    frame header, which holds the size."""
     pos = 2
-    sof_markers = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
-    while pos + 4 <= len(head):
-        if head[pos] != 0xFF:
+    while True:
+        handle.seek(pos)
+        header = handle.read(4)
+        if len(header) < 2 or header[0] != 0xFF:
             break
-        marker = head[pos + 1]
-        if marker == 0xFF:
+        marker = header[1]
+        if marker == 0xFF:  # fill byte
             pos += 1
             continue
-        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
+        if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:  # segments without a length
             pos += 2
             continue
-        length = struct.unpack(">H", head[pos + 2 : pos + 4])[0]
-        if marker in sof_markers:
-            if pos + 9 > len(head):
+        if marker in (0xD9, 0xDA) or len(header) < 4:  # end of image / scan data before any frame
+            break
+        if marker in _JPEG_FRAME_MARKERS:
+            frame = handle.read(5)
+            if len(frame) < 5:
                 break
-            height, width = struct.unpack(">HH", head[pos + 5 : pos + 9])
+            height, width = struct.unpack(">HH", frame[1:5])
             return int(height), int(width)
-        pos += 2 + length
+        pos += 2 + struct.unpack(">H", header[2:4])[0]
     raise DataFormatError(path, "corrupt JPEG header (no frame size found)")
 
 

@@ -9,6 +9,9 @@ Geometric consistency (``consistency.py``, :class:`FusionThresholds`):
   open-source MVS fusion scripts: a pixel is kept when, for some n in 2..10, at least n sources agree
   within n/4 px reprojection error and n/1300 relative depth difference (more agreeing views allow looser
   per-view thresholds), here with confidence > 0.8 (the MVSNet-pytorch value).
+- ``synthetic``: loose thresholds for the main job on the built-in synthetic scenes (confidence > 0.5,
+  2 px, 5 %, >= 2 sources), where a network trained for minutes keeps its confidence near 0.6 and its
+  depth error at a few percent. Not a published setting.
 
 Gipuma's fusibile (``fusibile.py``, :class:`FusibileSettings`):
 
@@ -106,6 +109,7 @@ FUSION_PRESETS: dict[str, FusionSettings] = {
         min_views=_DYNAMIC_LEVELS,
     ),
     "fusibile": FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=3),
+    "synthetic": FusionThresholds(conf_threshold=0.5, reproj_px=2.0, rel_depth=0.05, min_views=2),
 }
 
 

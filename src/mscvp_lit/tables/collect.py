@@ -12,13 +12,12 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 import statistics
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from mscvp_lit.data.io import atomic_open
 from mscvp_lit.tables.paper import EXTRA_METRICS, METRICS, PaperRow, PaperTable
 from mscvp_lit.tables.runs import JobRecord
 
@@ -226,11 +225,5 @@ def _csv_number(value: float | None) -> str:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file in the same directory and a rename."""
-    handle, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w", newline="") as stream:
-            stream.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w", newline="") as stream:
+        stream.write(text)
