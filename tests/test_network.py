@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,7 @@ from mscvp_lit.models.components import (
     VarianceBasedRange,
 )
 from mscvp_lit.models.components.unet import batch_statistics
+from mscvp_lit.models.execution import ExecutionSettings
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
 
@@ -133,7 +135,7 @@ def test_row_chunked_cost_volume_matches_full() -> None:
     batch = _batch(height=16, width=20)
     with torch.no_grad():
         full = net(*batch)
-        net.max_warp_elements = 3000
+        net.execution = dataclasses.replace(net.execution, max_warp_elements=3000)
         chunked = net(*batch)
     for a, b in zip(full["levels"], chunked["levels"]):
         assert torch.allclose(a["depth"], b["depth"], atol=1e-4)
@@ -174,8 +176,8 @@ def test_memory_formats_give_the_same_depth() -> None:
     batch = _batch(height=32, width=40)
     depths = {}
     for fmt in ("contiguous", "channels_last", "auto"):
-        net = _net("mscvp", [f"model.net.memory_format={fmt}"]).eval()
-        assert net.uses_channels_last(torch.device("cpu")) == (fmt != "contiguous")
+        net = _net("mscvp", [f"model.net.execution.memory_format={fmt}"]).eval()
+        assert net.execution.channels_last(torch.device("cpu")) == (fmt != "contiguous")
         with torch.no_grad():
             depths[fmt] = net(*batch)["depth"]
     assert torch.allclose(depths["channels_last"], depths["contiguous"], atol=1e-3)
@@ -187,7 +189,7 @@ def test_bf16_inference_dtype_stays_close_to_float32_and_returns_float32() -> No
     net = _net("mscvp").eval()
     with torch.no_grad():
         reference = net(*batch)
-        net.inference_dtype = torch.bfloat16
+        net.execution = dataclasses.replace(net.execution, inference_dtype="bfloat16")
         reduced = net(*batch)
     assert reduced["depth"].dtype == reduced["levels"][-1]["prob"].dtype == torch.float32
     assert reduced["levels"][-1]["logits"].dtype == torch.bfloat16  # the UNets did run in bf16
@@ -202,9 +204,13 @@ def test_bf16_inference_dtype_stays_close_to_float32_and_returns_float32() -> No
 def test_network_options_are_validated() -> None:
     plan = _plan(LevelPlan(UniformFullRange(48), unet="long_range"))
     with pytest.raises(ValueError, match=r"memory_format must be one of .* got 'nhwc'"):
-        _build(plan, memory_format="nhwc")
+        _build(plan, execution={"memory_format": "nhwc"})
     with pytest.raises(ValueError, match=r"inference_dtype must be one of .* got 'int8'"):
-        _build(plan, inference_dtype="int8")
+        _build(plan, execution=ExecutionSettings(inference_dtype="int8"))
+    with pytest.raises(ValueError, match=r"max_unet_elements must be a positive integer or null, got 0"):
+        ExecutionSettings(max_unet_elements=0)
+    with pytest.raises(ValueError, match=r"eval_batchnorm must be one of .* got 'train'"):
+        _build(plan, eval_batchnorm="train")
 
 
 def test_warping_geometry_ignores_an_ambient_bf16_autocast() -> None:
@@ -265,7 +271,8 @@ def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -
     batch = _batch(height=40, width=48)
     with torch.no_grad():
         running = net(*batch)
-        net.max_unet_elements = 16 * 8 * 60 * 48  # would band the finest UNet into rows
+        # would band the finest UNet into rows
+        net.execution = dataclasses.replace(net.execution, max_unet_elements=16 * 8 * 60 * 48)
         with batch_statistics(net):
             banded_request = net(*batch)
         assert not any(m.training for m in net.modules() if isinstance(m, torch.nn.BatchNorm3d))

@@ -11,6 +11,7 @@ from mscvp_lit.models.components.features import FeatureExtractor
 from mscvp_lit.models.components.hypotheses import EpipolarHypotheses, UniformFullRange, VarianceBasedRange
 from mscvp_lit.models.components.unet import LongRangeRefineRegularizers, SharedRegularizer
 from mscvp_lit.models.components.warping import HomographyWarper
+from mscvp_lit.models.execution import ExecutionSettings
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
 
@@ -49,7 +50,7 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
             auf=None,
             warping=HomographyWarper(align_corners=False, float64_projection=False),
             num_levels=num_levels,
-            memory_format=OFFICIAL_MEMORY_FORMAT[mode],
+            execution=ExecutionSettings(memory_format=OFFICIAL_MEMORY_FORMAT[mode]),
         )
     band = LevelPlan(VarianceBasedRange(32, lam=1.5, keep_valid=False), unet="long_range", auf=True)
     return PyramidMVSNet(
@@ -60,5 +61,5 @@ def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
         auf=functools.partial(AUFHead, scale=5.0),
         warping=HomographyWarper(align_corners=False, float64_projection=False),
         num_levels=num_levels,
-        memory_format=OFFICIAL_MEMORY_FORMAT[mode],
+        execution=ExecutionSettings(memory_format=OFFICIAL_MEMORY_FORMAT[mode]),
     )
