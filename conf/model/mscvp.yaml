@@ -21,6 +21,8 @@ scheduler:
 test_num_levels: null
 # BatchNorm at test time: running | batch (each level's own statistics, as the released eval.py; null: model.net.eval_batchnorm)
 test_batchnorm: null
+# the top-level flag stop_on_nonfinite_loss (false: skip a batch with a non-finite loss, with a warning)
+stop_on_nonfinite: ${oc.select:stop_on_nonfinite_loss,true}
 thresholds: [2.0, 4.0, 8.0]
 unit: mm
 # torch.compile the feature extractor and the UNets when training / testing starts (true, or a dict of

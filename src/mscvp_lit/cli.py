@@ -165,8 +165,6 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule = instantiate_node(cfg, "data")
     model = instantiate_node(cfg, "model")
-    if cfg.get("stop_on_nonfinite_loss") is not None:
-        model.stop_on_nonfinite = bool(cfg.stop_on_nonfinite_loss)
     _load_checkpoints(cfg, model)
     callbacks = instantiate_collection(cfg, "callbacks")
     progress.callbacks = callbacks

@@ -161,12 +161,9 @@ class MVSModule(L.LightningModule):
             f"non-finite {what} at step {self.global_step} (batch: {describe_batch(batch)}; "
             f"non-finite terms: {', '.join(bad_terms)}; loss recipe: {type(self.loss_fn).__name__})"
         )
-        if type(self.loss_fn).__name__ == "CodeLoss":
-            message += (
-                ". The released-code recipe's (1 - p)^-50 focal weight overflows from a random start "
-                "(the released training resumed from a checkpoint); train with model/loss=paper or start "
-                "from a pretrained checkpoint"
-            )
+        hint = str(getattr(self.loss_fn, "non_finite_hint", "")).strip().rstrip(".")
+        if hint:  # the loss says what usually causes it
+            message += f". {hint}"
         if self.stop_on_nonfinite:
             raise NonFiniteLossError(
                 message + ". Stopping; set stop_on_nonfinite_loss=false to skip such batches."
