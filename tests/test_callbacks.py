@@ -305,12 +305,20 @@ def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFix
     assert refuse(["--run-dir", str(out), "--scans", "scan1", "--preset", "cvp", "--min-views", "2"]) == 0
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert report["num_views"] == len(VIEW_IDS)
-    again = trimesh.load(out / "points" / "scan1_cvp.ply")
+    again = trimesh.load(out / "points" / "scan1_cvp_min_views2.ply")
     # same depth maps, cameras and pairs: the same cloud (cameras are stored with 8 decimals)
     assert len(again.vertices) == len(original.vertices) == report["num_points"]
     np.testing.assert_allclose(again.vertices, original.vertices, atol=1e-4)
     strict = refuse(["--run-dir", str(out), "--scans", "scan1", "--preset", "cvp", "--min-views", "5"])
     assert strict == 0
     assert json.loads(capsys.readouterr().out)["num_points"] < report["num_points"]
+    # other settings, another file; the same settings again only with --overwrite
+    assert (out / "points" / "scan1_cvp_min_views5.ply").is_file()
+    assert refuse(["--run-dir", str(out), "--scans", "scan1", "--preset", "cvp", "--min-views", "5"]) == 2
+    assert "scan1_cvp_min_views5.ply exist(s)" in capsys.readouterr().err
+    assert refuse(["--run-dir", str(out), "--scans", "scan1", "--min-views", "5", "--overwrite"]) == 0
+    capsys.readouterr()
+    assert refuse(["--run-dir", str(out), "--conf-threshold", "2"]) == 2
+    assert "conf_threshold must be in [0, 1], got 2.0" in capsys.readouterr().err
     assert refuse(["--run-dir", str(tmp_path / "nothing")]) == 2
     assert "no depth maps" in capsys.readouterr().err

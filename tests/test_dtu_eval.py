@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -218,3 +220,28 @@ def test_cli_prints_the_metrics(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert printed["comp"] == pytest.approx(expected["comp"])
     assert main(["--ply", str(ply), "--dtu-gt", str(tmp_path / "missing"), "--scan", "24"]) == 2
     assert "stl024_total.ply" in capsys.readouterr().err
+
+
+def test_cli_prints_valid_json_when_nothing_counts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    write_gt(tmp_path / "gt", 24, plane_patch(0.5), full_mask(-5, 25), np.array([0, 0, 1.0, 1.0]))
+    ply = tmp_path / "far.ply"
+    trimesh.PointCloud(plane_patch(0.5) + np.array([0, 0, 500.0])).export(ply)
+    assert main(["--ply", str(ply), "--dtu-gt", str(tmp_path / "gt"), "--scan", "24"]) == 0
+    out = capsys.readouterr().out
+    printed = json.loads(out, parse_constant=lambda name: pytest.fail(f"{name} in the JSON"))
+    assert printed["acc"] is None and printed["overall"] is None and printed["num_acc"] == 0
+    with pytest.raises(SystemExit):
+        main(["--ply", str(ply), "--dtu-gt", str(tmp_path / "gt"), "--scan", "24", "--max-dist", "0"])
+
+
+def test_cli_module_runs_without_a_runtime_warning() -> None:
+    result = subprocess.run(
+        [sys.executable, "-W", "error::RuntimeWarning", "-m", "mscvp_lit.evaluation.dtu", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]

@@ -66,7 +66,7 @@ def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as err:
-        if "weights only" in str(err).lower() or "weights_only" in str(err):
+        if "Unsupported global" in str(err):  # a real pickle with objects beyond tensors
             raise CheckpointError(
                 f"checkpoint {path} holds Python objects that a safe load refuses (not a checkpoint of "
                 "this project; an official checkpoint is converted with `python -m mscvp_lit.compat "

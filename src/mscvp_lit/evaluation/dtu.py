@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -151,6 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--max-dist", type=float, default=20.0, help="outlier distance in mm (default 20)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the thinning order")
     args = parser.parse_args(argv)
+    if args.thin < 0 or not args.max_dist > 0:
+        parser.error(f"--thin must be >= 0 and --max-dist > 0, got {args.thin} and {args.max_dist}")
     try:
         points = load_ply_points(args.ply)
         metrics = evaluate_scan(
@@ -165,7 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         **metrics,
         "gt_files": {k: str(v) for k, v in dtu_gt_paths(args.dtu_gt, args.scan).items()},
     }
-    print(json.dumps(report, indent=2))
+    # JSON has no NaN: a metric with no point to count is null
+    finite = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in report.items()}
+    print(json.dumps(finite, indent=2, allow_nan=False))
     return 0
 
 

@@ -1,13 +1,16 @@
 """Fuse a test run's depth maps again: ``python -m mscvp_lit.fusion --run-dir RUN [--preset fusibile]``.
 
-Writes ``<out>/points/<scan>_<preset>.ply`` (``--out`` defaults to the run folder) and prints one JSON
-object per scan (with DTU metrics when ``--dtu-gt`` is given).
+Writes ``<out>/points/<scan>_<preset>.ply`` (``--out`` defaults to the run folder; overridden settings
+join the name, e.g. ``scan24_cvp_conf_threshold0.5.ply``, and an existing cloud is only replaced with
+``--overwrite``) and prints one JSON object per scan (with DTU metrics when ``--dtu-gt`` is given; values
+that are not finite are ``null``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,6 +21,23 @@ from mscvp_lit.fusion.api import fuse, fusion_settings
 from mscvp_lit.fusion.ply import write_ply
 from mscvp_lit.fusion.presets import FUSION_PRESETS
 from mscvp_lit.fusion.run_dir import load_run_scan, run_scans
+
+
+def cloud_name(scan: str, preset: str, overrides: dict[str, object]) -> str:
+    """``<scan>_<preset>[_<key><value>...].ply``: other settings never share a file."""
+    parts = [scan, preset] + [f"{k}{v}" for k, v in sorted(overrides.items()) if v is not None]
+    return "_".join(parts) + ".ply"
+
+
+def json_ready(value: object) -> object:
+    """``value`` with NaN / inf floats as None (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -34,6 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--disp-threshold", type=float, default=None, help="override (fusibile)")
     parser.add_argument("--dtu-gt", default=None, help="DTU evaluation root: also compute acc/comp/overall")
     parser.add_argument("--out", default=None, help="output folder (default: the run folder)")
+    parser.add_argument("--overwrite", action="store_true", help="replace a cloud fused before")
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     args = parser.parse_args(argv)
     overrides = {
@@ -47,6 +68,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         settings = fusion_settings(args.preset, **overrides)
         scans = args.scans or run_scans(args.run_dir)
         out = Path(args.out or args.run_dir)
+        plys = {scan: out / "points" / cloud_name(scan, args.preset, overrides) for scan in scans}
+        existing = [str(p) for p in plys.values() if p.exists()]
+        if existing and not args.overwrite:
+            raise FileExistsError(
+                f"{', '.join(existing)} exist(s) (fused before with these settings): pass --overwrite "
+                "to replace, or --out DIR"
+            )
         for scan in scans:
             data = load_run_scan(args.run_dir, scan)
             tensors = {
@@ -64,7 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 preset=args.preset,
                 **settings.as_kwargs(),  # type: ignore[arg-type]
             )
-            ply = out / "points" / f"{scan}_{args.preset}.ply"
+            ply = plys[scan]
             write_ply(ply, points, colors)
             report: dict[str, object] = {
                 "scan": scan,
@@ -76,8 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 from mscvp_lit.evaluation.dtu import evaluate_scan
 
                 report.update(evaluate_scan(points, args.dtu_gt, scan))
-            print(json.dumps(report))
-    except (FileNotFoundError, ValueError, KeyError) as err:
+            print(json.dumps(json_ready(report), allow_nan=False))
+    except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     return 0

@@ -62,6 +62,8 @@ class FusionThresholds(_Settings):
     def __post_init__(self) -> None:
         from mscvp_lit.fusion.consistency import _as_rules
 
+        if not 0 <= self.conf_threshold <= 1:
+            raise ValueError(f"fusion: conf_threshold must be in [0, 1], got {self.conf_threshold!r}")
         _as_rules(self.reproj_px, self.rel_depth, self.min_views)  # raises on inconsistent rules
 
 
