@@ -22,19 +22,19 @@ test-all:
 	$(PY) -m pytest -q
 
 lint:
-	$(VENV)/bin/ruff check src tests
-	$(VENV)/bin/ruff format --check src tests
+	$(VENV)/bin/ruff check src tests bench
+	$(VENV)/bin/ruff format --check src tests bench
 	$(VENV)/bin/mypy
 
 format:
-	$(VENV)/bin/ruff format src tests
-	$(VENV)/bin/ruff check --fix src tests
+	$(VENV)/bin/ruff format src tests bench
+	$(VENV)/bin/ruff check --fix src tests bench
 
 smoke:
 	$(PY) -m mscvp_lit debug=smoke hydra.run.dir=outputs/smoke
 
 bench:
-	$(PY) -m mscvp_lit.bench --out bench/results.json $(if $(BENCH),--only $(BENCH),)
+	$(PY) -m bench --out bench/results.json $(if $(BENCH),--only $(BENCH),)
 
 clean:
 	rm -rf outputs multirun .pytest_cache .ruff_cache .mypy_cache dist build bench/results.json

@@ -42,7 +42,7 @@ for precision in bf16-mixed 16-mixed; do
     step 75 "app ${precision}" "$PY" -m mscvp_lit debug=smoke trainer.accelerator=gpu \
         "trainer.precision=${precision}" "hydra.run.dir=${OUT_DIR}/${precision}"
 done
-step 210 "bench --device cuda" "$PY" -m mscvp_lit.bench --device cuda --repeat 3 --timeout 150 \
+step 210 "bench --device cuda" "$PY" -m bench --device cuda --repeat 3 --timeout 150 \
     --out bench/results_gpu.json --only forward_,feature_,train_step_,fusion_
 
 if [ "${#failed[@]}" -gt 0 ]; then

@@ -11,13 +11,15 @@ from pathlib import Path
 import pytest
 import torch
 
-from mscvp_lit.bench import cli
-from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_forward
-from mscvp_lit.bench.inputs import DTU_DEPTH_MAX, DTU_DEPTH_MIN, SCENE_DISTANCE, dtu_like_batch, project
-from mscvp_lit.bench.machine import GemmSpec, run_gemm_peak
-from mscvp_lit.bench.pointclouds import nearest_sources, plane_depths
-from mscvp_lit.bench.registry import RECORDS, Record, select_records
-from mscvp_lit.bench.report import RecordError, read_records, validate_record, write_records
+from bench import cli
+from bench.forward import ForwardSpec, RunOptions, run_forward
+from bench.inputs import DTU_DEPTH_MAX, DTU_DEPTH_MIN, SCENE_DISTANCE, dtu_like_batch, project
+from bench.machine import GemmSpec, run_gemm_peak
+from bench.pointclouds import nearest_sources, plane_depths
+from bench.registry import RECORDS, Record, select_records
+from bench.report import RecordError, read_records, validate_record, write_records
+
+REPO = Path(__file__).resolve().parents[1]
 
 REQUIRED_NAMES = {
     "forward_320x256_v5_l3_default",
@@ -34,7 +36,7 @@ REQUIRED_NAMES = {
 
 def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "mscvp_lit.bench", *args], capture_output=True, text=True, timeout=timeout
+        [sys.executable, "-m", "bench", *args], capture_output=True, text=True, timeout=timeout, cwd=REPO
     )
 
 
@@ -237,11 +239,13 @@ def test_bf16_forward_record_uses_the_network_option_and_reports_its_deviation()
 
 
 def test_forward_record_applies_network_overrides() -> None:
-    spec = ForwardSpec(24, 32, views=3, levels=3, net_overrides=("model.net.memory_format=contiguous",))
+    spec = ForwardSpec(
+        24, 32, views=3, levels=3, net_overrides=("model.net.execution.memory_format=contiguous",)
+    )
     record = run_forward(spec, RunOptions(repeat=1))
     assert record["memory_format"] == "contiguous"
-    assert record["net_overrides"] == ["model.net.memory_format=contiguous"]
-    assert "model.net.memory_format=contiguous" in record["network"]
+    assert record["net_overrides"] == ["model.net.execution.memory_format=contiguous"]
+    assert "model.net.execution.memory_format=contiguous" in record["network"]
 
 
 def test_machine_gemm_record_counts_the_matmul_flops() -> None:

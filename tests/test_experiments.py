@@ -17,11 +17,11 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from mscvp_lit.tables.paper import load_paper_table
+from mscvp_lit.tables.paper import PAPER_TABLES_DIR, load_paper_table
 
 REPO = Path(__file__).resolve().parents[1]
 CONF_DIR = REPO / "conf"
-PAPER_DIR = REPO / "experiments" / "paper_tables"
+PAPER_DIR = PAPER_TABLES_DIR
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
 TABLES = sorted(p.stem for p in (CONF_DIR / "table").glob("*.yaml"))
 # the components a row may swap (conf/model/net/<group>)

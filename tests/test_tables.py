@@ -13,11 +13,17 @@ from omegaconf import OmegaConf
 
 from mscvp_lit.tables.__main__ import main as tables_main
 from mscvp_lit.tables.collect import collect, to_csv_text, to_markdown
-from mscvp_lit.tables.paper import METRICS, PaperTableError, available_tables, load_paper_table
+from mscvp_lit.tables.paper import (
+    METRICS,
+    PAPER_TABLES_DIR,
+    PaperTableError,
+    available_tables,
+    load_paper_table,
+)
 from mscvp_lit.tables.runs import read_job, read_sweep
 
 REPO = Path(__file__).resolve().parents[1]
-PAPER_DIR = REPO / "experiments" / "paper_tables"
+PAPER_DIR = PAPER_TABLES_DIR
 SPEC = Path(__file__).resolve().parents[2] / "shared" / "docs" / "SPEC.md"
 
 

@@ -1,4 +1,4 @@
-"""The published tables (``experiments/paper_tables/<table>.csv``) and what each column means.
+"""The published tables (``paper_tables/<table>.csv`` beside this module) and what each column means.
 
 A paper-table CSV has one line per row of the paper's table: an ``experiment`` column naming the
 ``conf/experiment`` file that reproduces the row (empty for rows quoted from other publications),
@@ -86,12 +86,16 @@ class PaperTable:
         return [row.experiment for row in self.rows if row.experiment]
 
 
+# the published tables, shipped inside the package
+PAPER_TABLES_DIR = Path(__file__).resolve().parent / "paper_tables"
+
+
 def default_paper_dir() -> Path:
-    """``$MSCVP_PAPER_TABLES`` if set, else the checkout's ``experiments/paper_tables``."""
+    """``$MSCVP_PAPER_TABLES`` if set, else the packaged :data:`PAPER_TABLES_DIR`."""
     env = os.environ.get("MSCVP_PAPER_TABLES")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[3] / "experiments" / "paper_tables"
+    return PAPER_TABLES_DIR
 
 
 def _parse_number(text: str, path: Path, line: int, column: str) -> float | None:

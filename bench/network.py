@@ -13,15 +13,15 @@ from torch import nn
 from mscvp_lit.config import config_dir
 
 
-def compose_main(overrides: Sequence[str] = (), with_data: bool = True) -> DictConfig:
+def compose_main(overrides: Sequence[str] = ()) -> DictConfig:
     """The app's composed ``main`` config with ``overrides``, exactly as ``python -m mscvp_lit`` builds it.
 
-    ``with_data=False`` leaves the data group out (``~data``): the model benchmarks feed their own inputs.
+    The data group stays in (main.yaml's defaults select the schedule from it); the model benchmarks
+    never build it and feed their own inputs.
     """
     GlobalHydra.instance().clear()
-    prefix = [] if with_data else ["~data"]
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        return compose(config_name="main", overrides=[*prefix, *overrides])
+        return compose(config_name="main", overrides=list(overrides))
 
 
 def available_net_configs() -> list[str]:
@@ -35,7 +35,7 @@ def build_net(net_config: str, overrides: Sequence[str] = ()) -> nn.Module:
         raise ValueError(
             f"no network config conf/model/net/{net_config}.yaml; available: {available_net_configs()}"
         )
-    cfg = compose_main([f"model/net={net_config}", *overrides], with_data=False)
+    cfg = compose_main([f"model/net={net_config}", *overrides])
     return hydra.utils.instantiate(cfg.model.net)
 
 

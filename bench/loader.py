@@ -9,9 +9,9 @@ from typing import Any
 import hydra
 import torch
 
-from mscvp_lit.bench.forward import RunOptions
-from mscvp_lit.bench.measure import memory_window_peak, start_memory_window
-from mscvp_lit.bench.network import compose_main
+from bench.forward import RunOptions
+from bench.measure import memory_window_peak, start_memory_window
+from bench.network import compose_main
 
 
 @dataclass(frozen=True)

@@ -8,15 +8,15 @@ from typing import Any
 import hydra
 import torch
 
-from mscvp_lit.bench.forward import DTYPES, RunOptions
-from mscvp_lit.bench.inputs import dtu_like_batch
-from mscvp_lit.bench.measure import (
+from bench.forward import DTYPES, RunOptions
+from bench.inputs import dtu_like_batch
+from bench.measure import (
     autocast_context,
     flops_per_second,
     measure_runs,
     start_memory_window,
 )
-from mscvp_lit.bench.network import compose_main
+from bench.network import compose_main
 from mscvp_lit.models.batch_forward import forward_batch
 
 
@@ -41,7 +41,7 @@ def run_train_step(spec: TrainSpec, options: RunOptions) -> dict[str, Any]:
     device = torch.device(options.device)
     dtype = DTYPES[spec.dtype]
     torch.manual_seed(options.seed)
-    cfg = compose_main(spec.overrides, with_data=False)
+    cfg = compose_main(spec.overrides)
     net = hydra.utils.instantiate(cfg.model.net).to(device).train()
     loss_fn = hydra.utils.instantiate(cfg.model.loss).to(device)
     optimizer = hydra.utils.instantiate(cfg.model.optimizer)(params=net.parameters())

@@ -11,11 +11,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from mscvp_lit.bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_forward
-from mscvp_lit.bench.loader import LoaderSpec, run_loader
-from mscvp_lit.bench.machine import GemmSpec, run_gemm_peak
-from mscvp_lit.bench.pointclouds import EvalSpec, FusionSpec, run_dtu_eval, run_fusion
-from mscvp_lit.bench.train import TrainSpec, run_train_step
+from bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_forward
+from bench.loader import LoaderSpec, run_loader
+from bench.machine import GemmSpec, run_gemm_peak
+from bench.pointclouds import EvalSpec, FusionSpec, run_dtu_eval, run_fusion
+from bench.train import TrainSpec, run_train_step
 
 SELFTEST_PREFIX = "selftest_"
 
@@ -51,12 +51,16 @@ RECORDS: tuple[Record, ...] = (
     # the default model with NCHW / NCDHW activations: what channels-last (the CPU default) gains
     _forward(
         "forward_640x512_v5_l4_default_contiguous",
-        ForwardSpec(512, 640, views=5, levels=4, net_overrides=("model.net.memory_format=contiguous",)),
+        ForwardSpec(
+            512, 640, views=5, levels=4, net_overrides=("model.net.execution.memory_format=contiguous",)
+        ),
     ),
     # channels-last forced: the CPU default already, on CUDA it shows whether NDHWC helps there
     _forward(
         "forward_640x512_v5_l4_default_channels_last",
-        ForwardSpec(512, 640, views=5, levels=4, net_overrides=("model.net.memory_format=channels_last",)),
+        ForwardSpec(
+            512, 640, views=5, levels=4, net_overrides=("model.net.execution.memory_format=channels_last",)
+        ),
     ),
     _forward(
         "forward_640x512_v5_l4_default_bf16",

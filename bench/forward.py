@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -11,14 +12,14 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from mscvp_lit.bench.inputs import dtu_like_batch
-from mscvp_lit.bench.measure import (
+from bench.inputs import dtu_like_batch
+from bench.measure import (
     autocast_context,
     flops_per_second,
     measure_runs,
     start_memory_window,
 )
-from mscvp_lit.bench.targets import ForwardTarget, build_target
+from bench.targets import ForwardTarget, build_target
 from mscvp_lit.models.components.features import image_pyramid
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.types import MVSBatch
@@ -38,7 +39,7 @@ class ForwardSpec:
     dtype: str = "float32"
     warmup: bool = True
     compare_to_float32: bool = False
-    # extra Hydra overrides of the network config, e.g. ("model.net.memory_format=contiguous",)
+    # extra Hydra overrides of the network config, e.g. ("model.net.execution.memory_format=contiguous",)
     net_overrides: tuple[str, ...] = ()
     # time the feature stage on its own as well (doubles that stage's work)
     per_stage: bool = True
@@ -173,15 +174,18 @@ def pyramid_network(module: nn.Module) -> PyramidMVSNet:
     raise RuntimeError(f"{type(module).__name__} contains no PyramidMVSNet")
 
 
+DTYPE_NAMES = {torch.float32: None, torch.bfloat16: "bfloat16", torch.float16: "float16"}
+
+
 @contextlib.contextmanager
 def inference_dtype(net: PyramidMVSNet, dtype: torch.dtype) -> Iterator[None]:
-    """Run ``net`` with ``inference_dtype`` = ``dtype`` (float32: none) inside the block."""
-    saved = net.inference_dtype
-    net.inference_dtype = None if dtype == torch.float32 else dtype
+    """Run ``net`` with execution settings whose ``inference_dtype`` is ``dtype`` (float32: none)."""
+    saved = net.execution
+    net.execution = dataclasses.replace(saved, inference_dtype=DTYPE_NAMES[dtype])
     try:
         yield
     finally:
-        net.inference_dtype = saved
+        net.execution = saved
 
 
 def network_feature_stage(
@@ -241,7 +245,7 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
         "mode": spec.mode,
         "network": target.description,
         "net_overrides": list(spec.net_overrides),
-        "memory_format": "channels_last" if net.uses_channels_last(device) else "contiguous",
+        "memory_format": "channels_last" if net.execution.channels_last(device) else "contiguous",
         "inference_dtype": spec.dtype,
         "warmup": spec.warmup,
         "unit": "seconds per reference view",

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from mscvp_lit.data.io import atomic_open
 
 # every record carries these keys; ``seconds`` is per reference view for forward/train records,
 # per call for the others (see ``unit``); ``flops`` may be null where nothing is counted
@@ -55,16 +55,9 @@ def write_records(path: str | Path, records: Sequence[dict[str, Any]]) -> Path:
     for record in records:
         validate_record(record)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(list(records), handle, indent=2, sort_keys=False)
-            handle.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_open(path, "w") as handle:
+        json.dump(list(records), handle, indent=2, sort_keys=False)
+        handle.write("\n")
     return path
 
 

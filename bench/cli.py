@@ -1,4 +1,4 @@
-"""``python -m mscvp_lit.bench``: run the benchmark records, each in its own process, and write JSON.
+"""``python -m bench``: run the benchmark records, each in its own process, and write JSON.
 
 Every record runs in a fresh subprocess so that its peak memory (RSS on CPU, allocated bytes on CUDA)
 belongs to that measurement alone. The parent collects the records, writes them atomically to
@@ -20,13 +20,16 @@ from typing import Any
 
 import torch
 
-from mscvp_lit.bench.forward import RunOptions
-from mscvp_lit.bench.registry import Record, find_record, select_records
-from mscvp_lit.bench.report import format_table, read_records, validate_record, write_records
+from bench.forward import RunOptions
+from bench.registry import Record, find_record, select_records
+from bench.report import format_table, read_records, validate_record, write_records
+
+# the checkout holding bench/, src/ and conf/
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m mscvp_lit.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("bench/results.json"), help="results JSON file")
     parser.add_argument(
         "--only", default=None, help="run the records whose name contains this text (several: a,b)"
@@ -48,19 +51,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def source_revision() -> str | None:
-    """``git`` commit of the checkout the package runs from (``+dirty`` with local changes), if any."""
-    root = Path(__file__).resolve().parents[3]
-    if not (root / ".git").exists():
+    """``git`` commit of this checkout (``+dirty`` with local changes in src/ or conf/), if any."""
+    if not (ROOT / ".git").exists():
         return None
     try:
         commit = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
             capture_output=True,
             text=True,
             timeout=10,
         )
         dirty = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--", "src", "conf"],
+            ["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--", "src", "conf"],
             capture_output=True,
             text=True,
             timeout=10,
@@ -117,13 +119,18 @@ def run_in_subprocess(record: Record, args: argparse.Namespace) -> dict[str, Any
     fd, tmp = tempfile.mkstemp(prefix=f"bench-{record.name}-", suffix=".json")
     os.close(fd)
     command = [
-        sys.executable, "-m", "mscvp_lit.bench", "--worker", record.name, "--worker-out", tmp,
+        sys.executable, "-m", "bench", "--worker", record.name, "--worker-out", tmp,
         "--device", args.device, "--repeat", str(args.repeat), "--seed", str(args.seed),
     ]  # fmt: skip
     if args.threads is not None:
         command += ["--threads", str(args.threads)]
     try:
-        completed = subprocess.run(command, capture_output=True, text=True, timeout=args.timeout, check=False)
+        # ``bench`` is importable from the checkout root whatever the caller's working directory
+        pythonpath = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+        env = {**os.environ, "PYTHONPATH": pythonpath}
+        completed = subprocess.run(
+            command, capture_output=True, text=True, timeout=args.timeout, check=False, env=env
+        )
         if completed.returncode != 0:
             lines = [ln for ln in completed.stderr.strip().splitlines() if ln.strip()]
             tail = lines[-1] if lines else f"exit status {completed.returncode}"

@@ -11,9 +11,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from mscvp_lit.bench.forward import RunOptions
-from mscvp_lit.bench.inputs import SCENE_DISTANCE, dtu_extrinsics, dtu_intrinsics
-from mscvp_lit.bench.measure import memory_window_peak, start_memory_window, synchronize
+from bench.forward import RunOptions
+from bench.inputs import SCENE_DISTANCE, dtu_extrinsics, dtu_intrinsics
+from bench.measure import memory_window_peak, start_memory_window, synchronize
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ from typing import Any
 
 import torch
 
-from mscvp_lit.bench.forward import DTYPES, RunOptions
-from mscvp_lit.bench.measure import flops_per_second, measure_runs
+from bench.forward import DTYPES, RunOptions
+from bench.measure import flops_per_second, measure_runs
 
 
 @dataclass(frozen=True)
