@@ -173,7 +173,7 @@ def _expected_components(table: str, descriptors: dict[str, str]) -> dict[str, s
         return {
             "model/net/plan": "mscvp" if descriptors["variance"] == "yes" else "cvp",
             "model/net/unet": "u2net" if descriptors["u2net"] == "yes" else "shared",
-            "model/net/auf": "auf" if descriptors["auf"] == "yes" else "none",
+            "model/net/auf": "paper" if descriptors["auf"] == "yes" else "none",
             "model/net/cost_volume": "gwc",
         }
     if table == "table2":
@@ -183,7 +183,7 @@ def _expected_components(table: str, descriptors: dict[str, str]) -> dict[str, s
             "model/net/auf": "none",
             "model/net/cost_volume": "gwc",
         }
-    return {"model/net/plan": "mscvp", "model/net/unet": "u2net", "model/net/auf": "auf"}
+    return {"model/net/plan": "mscvp", "model/net/unet": "u2net", "model/net/auf": "paper"}
 
 
 @pytest.mark.parametrize("table", ["table1", "table2", "table3"])
@@ -206,7 +206,8 @@ def test_table4_rows_change_only_levels_data_and_checkpoint(tmp_path: Path) -> N
         assert row.experiment is not None
         cfg = _row_config(row.experiment, tmp_path)
         assert (cfg.train, cfg.test) == (False, True)
-        assert cfg.model.test_num_levels == int(row.descriptors["num_levels"])
+        # the released level reading runs the paper's Levels_E levels
+        assert cfg.model.test_num_levels == int(row.descriptors["levels_eval"])
         assert cfg.table4.train_experiment == f"table4_train_{row.descriptors['coarsest_train']}"
         train = _row_config(cfg.table4.train_experiment, tmp_path)
         assert (train.train, train.test) == (True, False)
@@ -224,9 +225,10 @@ def _coarsest(height: int, width: int, num_levels: int) -> tuple[int, int]:
 
 @pytest.mark.parametrize("row", load_paper_table("table4", PAPER_DIR).rows, ids=lambda r: r.experiment)
 def test_table4_levels_give_the_papers_coarsest_resolutions(row: Any) -> None:
-    """1600x1184 halved (num_levels - 1) times is the paper's coarsest evaluation size."""
-    width, height = _coarsest(1184, 1600, int(row.descriptors["num_levels"]))
-    assert f"{width}x{height}" == row.descriptors["coarsest_eval"]
+    """The paper's coarsest-size labels are 1600x1184 halved Levels_E times, one halving more than the
+    Levels_E pyramid levels the released reading runs (the paper's inconsistency, see experiments/README)."""
+    levels_e = int(row.descriptors["levels_eval"])
+    assert _coarsest(1184, 1600, levels_e + 1) == tuple(map(int, row.descriptors["coarsest_eval"].split("x")))
 
 
 # ----------------------------------------------------------------------------- sweeps
@@ -288,4 +290,4 @@ def test_table4_evaluation_takes_an_explicit_training_dir(tmp_path: Path) -> Non
         ["experiment=table4_eval_20x16_50x37", f"table4.train_dir={tmp_path / 'my_run'}"], tmp_path / "run"
     )
     assert Path(cfg.ckpt_path) == tmp_path / "my_run" / "checkpoints" / "last.ckpt"
-    assert cfg.model.test_num_levels == 6
+    assert cfg.model.test_num_levels == 5

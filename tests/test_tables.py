@@ -118,7 +118,6 @@ def test_table4_published_numbers_match_the_spec() -> None:
         train, evaluation, levels, mem, runtime, acc, comp, overall = fields
         assert (row.descriptors["coarsest_train"], row.descriptors["coarsest_eval"]) == (train, evaluation)
         assert row.descriptors["levels_eval"] == levels
-        assert int(row.descriptors["num_levels"]) == int(levels) + 1
         assert row.published["mem_mb"] == (None if mem == "-" else float(mem))
         assert row.published["runtime_s"] == (None if runtime == "-" else float(runtime))
         assert (row.published["acc"], row.published["comp"], row.published["overall"]) == (

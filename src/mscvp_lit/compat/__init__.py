@@ -8,7 +8,7 @@
   converted checkpoint with ``model/net=cvp_official`` or ``model/net=mscvp_official``.
 """
 
-from mscvp_lit.compat.builders import OFFICIAL_TRAIN_INTERVAL, faithful_network
+from mscvp_lit.compat.builders import faithful_network, official_net_config
 from mscvp_lit.compat.checkpoint import (
     FAITHFUL_NET_CONFIG,
     convert_official_checkpoint,
@@ -25,7 +25,6 @@ from mscvp_lit.compat.model import OfficialModel, official_to_project_state_dict
 
 __all__ = [
     "FAITHFUL_NET_CONFIG",
-    "OFFICIAL_TRAIN_INTERVAL",
     "VARIANTS",
     "OfficialModel",
     "convert_official_checkpoint",
@@ -33,6 +32,7 @@ __all__ = [
     "load_official_checkpoint",
     "official_loss",
     "official_loss_terms",
+    "official_net_config",
     "official_to_project_key",
     "official_to_project_state_dict",
     "project_to_official_key",
