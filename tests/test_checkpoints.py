@@ -164,7 +164,7 @@ def test_app_loads_init_from_and_refuses_it_with_ckpt_path(tmp_path: Path) -> No
     _load_checkpoints(cfg, target)
     assert torch.equal(target.net[0].weight, source.net[0].weight)
     cfg.ckpt_path = str(path)
-    with pytest.raises(ConfigError, match="init_from=.* and ckpt_path=.* are both set"):
+    with pytest.raises(ConfigError, match=r"init_from=.* and ckpt_path=.* are both set"):
         _load_checkpoints(cfg, Module())
     weights_only = tmp_path / "weights.ckpt"
     torch.save({"state_dict": source.state_dict()}, weights_only)
