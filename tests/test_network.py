@@ -287,3 +287,29 @@ def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -
         assert torch.equal(value, before[key]), key
     torch.testing.assert_close(banded_request["depth"], reference["depth"], rtol=0, atol=1e-3)
     assert (banded_request["depth"] - running["depth"]).abs().max() > 1.0  # the mode matters
+
+
+class _RowMixingCost(GroupCorrelationCost):
+    """A cost volume that mixes rows (a vertical running sum): row bands would change it."""
+
+    row_local = False
+
+    def forward(self, ref_feature: torch.Tensor, warped: torch.Tensor) -> torch.Tensor:
+        return super().forward(ref_feature, warped).cumsum(dim=3)
+
+
+def test_warp_chunking_only_for_row_local_cost_volumes() -> None:
+    net = _net("mscvp").eval()
+    batch = _batch(height=16, width=20)
+    net.cost_volume = _RowMixingCost(groups=4)
+    with torch.no_grad():
+        whole = net(*batch)["depth"]
+        net.execution = dataclasses.replace(net.execution, max_warp_elements=3000)
+        limited = net(*batch)["depth"]
+        _RowMixingCost.row_local = True  # pretend it is row-local: the bands now change the result
+        try:
+            wrong = net(*batch)["depth"]
+        finally:
+            _RowMixingCost.row_local = False
+    torch.testing.assert_close(limited, whole, rtol=0, atol=1e-4)
+    assert (wrong - whole).abs().max() > 1e-2

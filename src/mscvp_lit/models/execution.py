@@ -125,11 +125,11 @@ class Executor:
         trans: Tensor,
     ) -> Tensor:
         """Cost volume [B, C', D, h, w] of ref [B, C, h, w] and sources [B, S, C, h, w]; in inference, warped
-        in row chunks of at most ``max_warp_elements`` (every cost volume here is row-local)."""
+        in row chunks of at most ``max_warp_elements`` when the cost volume is row-local."""
         batch, views, channels, height, width = src_features.shape
         per_row = batch * views * channels * hypotheses.shape[1] * width
         limit = self.settings.max_warp_elements
-        if not inference() or limit is None or per_row * height <= limit:
+        if not inference() or limit is None or per_row * height <= limit or not cost_volume.row_local:
             return cost_volume(ref_feature, warper(src_features, rot, trans, hypotheses))
         rows = max(1, limit // per_row)
         cost: Tensor | None = None

@@ -6,7 +6,14 @@ from torch import Tensor, nn
 
 
 class CostVolume(nn.Module):
-    """Aggregates ref [B, C, r, w] and warped sources [B, S, C, D, r, w] into [B, C', D, r, w]."""
+    """Aggregates ref [B, C, r, w] and warped sources [B, S, C, D, r, w] into [B, C', D, r, w].
+
+    ``row_local``: every output row depends only on the same input row (per-pixel aggregation), so
+    inference may compute the volume in bands of rows (:class:`~mscvp_lit.models.execution.Executor`).
+    A cost volume that mixes rows (e.g. a learned 2-D aggregation) must set it to False.
+    """
+
+    row_local: bool = True
 
     def output_channels(self, feature_channels: int) -> int:
         raise NotImplementedError
