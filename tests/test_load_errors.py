@@ -111,3 +111,17 @@ def test_user_message_is_one_paragraph_with_the_fix(tmp_path: Path) -> None:
     assert "\n" not in message
     assert f"{tmp_path / 'pair.txt'}:12: view 9" in message and "To fix: use fewer views" in message
     assert f"resume with ckpt_path={tmp_path / 'on_exception.ckpt'}" in message
+
+
+def test_a_data_setting_that_cannot_work_is_a_config_error() -> None:
+    from mscvp_lit.preflight import check_run_inputs
+
+    class NoScans:
+        def prepare_data(self) -> None:
+            pass
+
+        def setup(self, stage: str) -> None:
+            raise ValueError("X.train: the scan list is empty")
+
+    with pytest.raises(ConfigError, match="data: X.train: the scan list is empty"):
+        check_run_inputs(NoScans(), SimpleNamespace(), [], train=True, test=False)

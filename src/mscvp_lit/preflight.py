@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from mscvp_lit.config import ConfigError
+from mscvp_lit.data.io import DataFormatError
 from mscvp_lit.geometry.cameras import pyramid_sizes
 
 
@@ -48,9 +49,14 @@ def check_run_inputs(
 
     Raises :class:`~mscvp_lit.data.io.DataFormatError` (a data file) or :class:`ConfigError`.
     """
-    datamodule.prepare_data()
-    for stage in (["fit"] if train else []) + (["test"] if test else []):
-        datamodule.setup(stage)
+    try:
+        datamodule.prepare_data()
+        for stage in (["fit"] if train else []) + (["test"] if test else []):
+            datamodule.setup(stage)
+    except DataFormatError:
+        raise
+    except (ValueError, FileNotFoundError) as err:  # a data setting that cannot work, e.g. no scans
+        raise ConfigError(f"data: {err}") from err
     check_levels(datamodule, model, splits_of_run(train, test))
     if test:
         for callback in callbacks:
