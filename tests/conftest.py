@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+import mscvp_lit  # noqa: F401  registers the config schema that conf/main.yaml starts from
 from helpers import SHARED
 
 

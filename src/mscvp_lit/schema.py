@@ -3,7 +3,8 @@
 Hydra merges ``conf/main.yaml`` onto :class:`AppConfig`, so a wrong type (``train=flase``, ``seed=abc``)
 is refused when the configuration is composed, before anything runs, also in ``--cfg job`` and before
 a multirun launches its jobs. Every top-level key lives here: a config group that adds one (as
-``conf/protocol/levels`` adds ``protocol``) declares it below.
+``conf/protocol/levels`` adds ``protocol``) declares it below. ``import mscvp_lit`` registers the schema,
+so code that composes ``main`` with Hydra's compose API imports the package first.
 """
 
 from __future__ import annotations
