@@ -11,7 +11,7 @@ import torch
 
 from bench.forward import RunOptions
 from bench.measure import memory_window_peak, start_memory_window
-from bench.network import compose_main
+from bench.compose import compose_main
 
 
 @dataclass(frozen=True)

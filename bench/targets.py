@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from torch import Tensor, nn
 
-from bench.network import build_net, find_feature_extractor
+from bench.compose import build_net, find_feature_extractor
 from mscvp_lit.models.batch_forward import forward_batch
 from mscvp_lit.types import MVSBatch
 

@@ -16,7 +16,7 @@ from bench.measure import (
     measure_runs,
     start_memory_window,
 )
-from bench.network import compose_main
+from bench.compose import compose_main
 from mscvp_lit.models.batch_forward import forward_batch
 
 

@@ -18,7 +18,7 @@ import lightning as L
 import torch
 from torch import Tensor, nn
 
-from mscvp_lit.metrics import PyramidDepthMetrics
+from mscvp_lit.depth_metrics import PyramidDepthMetrics
 from mscvp_lit.models.batch_forward import forward_batch
 from mscvp_lit.models.components.unet import BATCHNORM_MODES, batch_statistics
 from mscvp_lit.types import MVSBatch, NetworkOutput
