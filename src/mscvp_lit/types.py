@@ -78,3 +78,29 @@ class LossOutput(TypedDict, total=False):
     that is logged as ``train/loss_<name>``."""
 
     total: Tensor
+
+
+class TestLevelOutput(TypedDict):
+    """One pyramid level of a test result.
+
+    depth:   [B, h, w] the level's depth.
+    hyp_min: [B, h, w] smallest depth hypothesis per pixel (with ``hyp_max``: the level's search range).
+    hyp_max: [B, h, w] largest depth hypothesis per pixel.
+    """
+
+    depth: Tensor
+    hyp_min: Tensor
+    hyp_max: Tensor
+
+
+class TestStepOutput(TypedDict):
+    """What ``MVSModule.test_step`` returns per batch (detached), read by the test-time export.
+
+    depth:      [B, H, W] final depth.
+    confidence: [B, H, W] its confidence in [0, 1].
+    levels:     list of TestLevelOutput, coarsest first.
+    """
+
+    depth: Tensor
+    confidence: Tensor
+    levels: list[TestLevelOutput]

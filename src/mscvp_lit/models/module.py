@@ -21,7 +21,7 @@ from torch import Tensor, nn
 from mscvp_lit.depth_metrics import PyramidDepthMetrics
 from mscvp_lit.models.batch_forward import forward_batch
 from mscvp_lit.models.components.unet import BATCHNORM_MODES, batch_statistics
-from mscvp_lit.types import MVSBatch, NetworkOutput
+from mscvp_lit.types import MVSBatch, NetworkOutput, TestStepOutput
 
 
 class NonFiniteLossError(RuntimeError):
@@ -191,7 +191,7 @@ class MVSModule(L.LightningModule):
         self.test_seconds = 0.0
         self.test_views = 0
 
-    def test_step(self, batch: MVSBatch, batch_idx: int) -> dict[str, Any]:
+    def test_step(self, batch: MVSBatch, batch_idx: int) -> TestStepOutput:
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
         start = time.perf_counter()
