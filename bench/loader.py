@@ -9,9 +9,9 @@ from typing import Any
 import hydra
 import torch
 
+from bench.compose import compose_main
 from bench.forward import RunOptions
 from bench.measure import memory_window_peak, start_memory_window
-from bench.compose import compose_main
 
 
 @dataclass(frozen=True)

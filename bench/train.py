@@ -8,6 +8,7 @@ from typing import Any
 import hydra
 import torch
 
+from bench.compose import compose_main
 from bench.forward import DTYPES, RunOptions
 from bench.inputs import dtu_like_batch
 from bench.measure import (
@@ -16,7 +17,6 @@ from bench.measure import (
     measure_runs,
     start_memory_window,
 )
-from bench.compose import compose_main
 from mscvp_lit.models.batch_forward import forward_batch
 
 

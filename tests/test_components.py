@@ -15,7 +15,7 @@ from mscvp_lit.models.components import (
     HomographyWarper,
     LevelContext,
     LongRangeRefineRegularizers,
-    SharedRegularizer,
+    SharedRegularizers,
     UniformAroundDepth,
     UniformFullRange,
     VarianceBasedRange,
@@ -141,11 +141,11 @@ def test_unet_handles_even_and_odd_sizes(shape: tuple[int, int, int]) -> None:
 
 
 def test_unet_sharing_policies() -> None:
-    shared = SharedRegularizer(4)
+    shared = SharedRegularizers(4)
     assert shared.select("long_range") is shared.select("refine")
     pair = LongRangeRefineRegularizers(4)
     assert pair.select("long_range") is not pair.select("refine")
-    with pytest.raises(ValueError, match="unknown UNet role 'middle'"):
+    with pytest.raises(ValueError, match="unknown regularizer role 'middle'"):
         pair.select("middle")
 
 

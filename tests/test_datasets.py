@@ -22,9 +22,9 @@ from mscvp_lit.data import (
     SyntheticDataModule,
     ViewTransform,
 )
-from mscvp_lit.data.pose_check import depth_agreement
 from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file
 from mscvp_lit.data.layouts import DTUTrainLayout
+from mscvp_lit.data.pose_check import depth_agreement
 from mscvp_lit.data.splits import DTU_TEST_SCANS, DTU_TRAIN_SCANS, DTU_VAL_SCANS
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "data"

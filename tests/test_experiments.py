@@ -25,7 +25,7 @@ PAPER_DIR = PAPER_TABLES_DIR
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
 TABLES = sorted(p.stem for p in (CONF_DIR / "table").glob("*.yaml"))
 # the components a row may swap (conf/model/net/<group>)
-COMPONENT_GROUPS = ("feature", "cost_volume", "unet", "plan", "auf", "warping")
+COMPONENT_GROUPS = ("feature", "cost_volume", "regularizers", "plan", "auf", "warping")
 ROW_IDENTITY_KEYS = ("experiment_name", "task_name", "tags")
 
 
@@ -172,18 +172,18 @@ def _expected_components(table: str, descriptors: dict[str, str]) -> dict[str, s
     if table == "table3":
         return {
             "model/net/plan": "mscvp" if descriptors["variance"] == "yes" else "cvp",
-            "model/net/unet": "u2net" if descriptors["u2net"] == "yes" else "shared",
+            "model/net/regularizers": "u2net" if descriptors["u2net"] == "yes" else "shared",
             "model/net/auf": "paper" if descriptors["auf"] == "yes" else "none",
             "model/net/cost_volume": "gwc",
         }
     if table == "table2":
         return {
             "model/net/plan": PLAN_OF_STRATEGIES[descriptors["strategies"]],
-            "model/net/unet": "u2net",
+            "model/net/regularizers": "u2net",
             "model/net/auf": "none",
             "model/net/cost_volume": "gwc",
         }
-    return {"model/net/plan": "mscvp", "model/net/unet": "u2net", "model/net/auf": "paper"}
+    return {"model/net/plan": "mscvp", "model/net/regularizers": "u2net", "model/net/auf": "paper"}
 
 
 @pytest.mark.parametrize("table", ["table1", "table2", "table3"])

@@ -149,7 +149,7 @@ def _build(plan: HypothesisPlan, num_levels: int = 3, **options: Any) -> Pyramid
     return PyramidMVSNet(
         feature=FeatureExtractor(),
         cost_volume=GroupCorrelationCost(4),
-        unet=LongRangeRefineRegularizers,
+        regularizers=LongRangeRefineRegularizers,
         plan=plan,
         num_levels=num_levels,
         **options,
@@ -157,12 +157,14 @@ def _build(plan: HypothesisPlan, num_levels: int = 3, **options: Any) -> Pyramid
 
 
 def test_constructor_validates_plan() -> None:
-    coarse = LevelPlan(UniformFullRange(48), unet="long_range")
-    refine = LevelPlan(EpipolarHypotheses(8), unet="refine")
+    coarse = LevelPlan(UniformFullRange(48), regularizer="long_range")
+    refine = LevelPlan(EpipolarHypotheses(8), regularizer="refine")
     with pytest.raises(ValueError, match="the plan has 3 levels but num_levels is 2"):
-        _build(_plan(coarse, LevelPlan(VarianceBasedRange(32), unet="long_range"), refine), num_levels=2)
-    with pytest.raises(ValueError, match="unknown UNet role 'middle'"):
-        LevelPlan(EpipolarHypotheses(8), unet="middle")
+        _build(
+            _plan(coarse, LevelPlan(VarianceBasedRange(32), regularizer="long_range"), refine), num_levels=2
+        )
+    with pytest.raises(ValueError, match="unknown regularizer role 'middle'"):
+        LevelPlan(EpipolarHypotheses(8), regularizer="middle")
     with pytest.raises(ValueError, match="num_hypotheses must be >= 2, got 1"):
         UniformFullRange(1)
     with pytest.raises(ValueError, match="num_levels must be >= 1, got 0"):
@@ -202,7 +204,7 @@ def test_bf16_inference_dtype_stays_close_to_float32_and_returns_float32() -> No
 
 
 def test_network_options_are_validated() -> None:
-    plan = _plan(LevelPlan(UniformFullRange(48), unet="long_range"))
+    plan = _plan(LevelPlan(UniformFullRange(48), regularizer="long_range"))
     with pytest.raises(ValueError, match=r"memory_format must be one of .* got 'nhwc'"):
         _build(plan, execution={"memory_format": "nhwc"})
     with pytest.raises(ValueError, match=r"inference_dtype must be one of .* got 'int8'"):

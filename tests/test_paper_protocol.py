@@ -82,7 +82,7 @@ def test_row_plans_match_the_paper(row: str) -> None:
         entry = net.plan.entry(stage)
         got_strategies.append(entry.strategy.name)
         got_counts.append(entry.num_hypotheses)
-        got_unets.append(names[id(net.regularizers.select(entry.unet_role))])
+        got_unets.append(names[id(net.regularizers.select(entry.regularizer_role))])
     assert got_strategies == strategies
     assert got_counts == counts
     assert got_unets == unets
@@ -125,7 +125,9 @@ def test_table4_evaluation_levels(label: str, reading: str) -> None:
 
 def test_weights_of_another_length_are_refused_at_start_up() -> None:
     cfg = _compose("experiment=main_dtu", "model.net.num_levels=4")
-    with pytest.raises(Exception, match=r"level_weights has 3 entries .* but model.net.num_levels trains 4 levels"):
+    with pytest.raises(
+        Exception, match=r"level_weights has 3 entries .* but model.net.num_levels trains 4 levels"
+    ):
         hydra.utils.instantiate(cfg.model)
 
 

@@ -13,8 +13,8 @@ import scipy.io
 import trimesh
 from scipy.spatial import cKDTree
 
-from mscvp_lit.data.pose_check import depth_agreement
 from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file, read_pfm, read_scan_list
+from mscvp_lit.data.pose_check import depth_agreement
 from mscvp_lit.data.synthetic import SyntheticParams, ensure_generated, generate
 from mscvp_lit.data.synthetic.__main__ import main as cli_main
 from mscvp_lit.data.synthetic.render import camera_arc, pixel_rays

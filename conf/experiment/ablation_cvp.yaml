@@ -6,7 +6,7 @@
 defaults:
   - protocol/dtu
   - override /model/net/plan: cvp
-  - override /model/net/unet: shared
+  - override /model/net/regularizers: shared
   - override /model/net/auf: none
 
 task_name: ablation_cvp

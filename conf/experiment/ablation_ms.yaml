@@ -4,7 +4,7 @@
 # Published (DTU, mm): acc 0.343, comp 0.439, overall 0.391.
 defaults:
   - protocol/dtu
-  - override /model/net/unet: shared
+  - override /model/net/regularizers: shared
   - override /model/net/auf: none
 
 task_name: ablation_ms

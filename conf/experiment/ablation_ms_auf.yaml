@@ -3,7 +3,7 @@
 # Published (DTU, mm): acc 0.321, comp 0.398, overall 0.360.
 defaults:
   - protocol/dtu
-  - override /model/net/unet: shared
+  - override /model/net/regularizers: shared
 
 task_name: ablation_ms_auf
 experiment_name: ablation_ms_auf

@@ -2,7 +2,7 @@
 defaults:
   - feature: cvp
   - cost_volume: variance
-  - unet: shared
+  - regularizers: shared
   - plan: cvp
   - auf: none
   - warping: consistent

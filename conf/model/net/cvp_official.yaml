@@ -3,7 +3,7 @@
 defaults:
   - feature: cvp
   - cost_volume: variance_official
-  - unet: shared
+  - regularizers: shared
   - plan: cvp_official
   - auf: none
   - warping: official

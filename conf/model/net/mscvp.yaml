@@ -3,7 +3,7 @@
 defaults:
   - feature: cvp
   - cost_volume: gwc
-  - unet: u2net
+  - regularizers: u2net
   - plan: mscvp
   - auf: paper
   - warping: consistent

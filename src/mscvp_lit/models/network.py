@@ -15,7 +15,7 @@ from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor
 from mscvp_lit.models.components.hypotheses import LevelContext
 from mscvp_lit.models.components.precision import full_precision
-from mscvp_lit.models.components.unet import BATCHNORM_MODES, CostRegularizationUNet, RegularizerPolicy
+from mscvp_lit.models.components.unet import BATCHNORM_MODES, CostRegularizationUNet, Regularizers
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.execution import ExecutionSettings, Executor
 from mscvp_lit.models.plan import HypothesisPlan
@@ -29,8 +29,8 @@ class PyramidMVSNet(nn.Module):
         feature: per-level feature extractor (shared by all views and levels).
         cost_volume: module ``(ref [B,C,r,w], warped [B,S,C,D,r,w]) -> [B,C',D,r,w]`` with
             ``output_channels(C)``.
-        unet: callable ``in_channels -> regulariser policy`` whose ``select(role)`` returns the UNet for a
-            plan entry (e.g. a ``functools.partial`` of ``SharedRegularizer``).
+        regularizers: callable ``in_channels -> Regularizers`` whose ``select(role)`` returns the 3D UNet of
+            a plan entry's regularizer role (e.g. a ``functools.partial`` of ``SharedRegularizers``).
         plan: the per-level hypothesis plan (coarsest first).
         auf: callable ``in_channels -> AUFHead`` (or None) for the plan entry that sets ``auf: true``.
         warping: source-feature warper (default: consistent grid convention).
@@ -52,7 +52,7 @@ class PyramidMVSNet(nn.Module):
         self,
         feature: FeatureExtractor,
         cost_volume: CostVolume,
-        unet: Callable[[int], RegularizerPolicy],
+        regularizers: Callable[[int], Regularizers],
         plan: HypothesisPlan,
         auf: Callable[[int], AUFHead] | None = None,
         warping: HomographyWarper | None = None,
@@ -76,11 +76,11 @@ class PyramidMVSNet(nn.Module):
             raise ValueError(f"the plan has {len(plan)} levels but num_levels is {num_levels}")
         self.feature = feature
         self.cost_volume = cost_volume
-        self.regularizers = unet(cost_volume.output_channels(feature.out_channels))
+        self.regularizers = regularizers(cost_volume.output_channels(feature.out_channels))
         self.plan = plan
         for stage in range(len(plan)):
             try:
-                self.regularizers.select(plan.entry(stage).unet_role)
+                self.regularizers.select(plan.entry(stage).regularizer_role)
             except ValueError as err:
                 raise ValueError(f"plan entry {stage}: {err}") from err
         self.auf: AUFHead | None = None
@@ -165,7 +165,7 @@ class PyramidMVSNet(nn.Module):
             self.warping, self.cost_volume, features[:, 0], features[:, 1:], hypotheses, rot, trans
         )
         del features  # the caller holds no other reference: freed before the UNet runs
-        logits = self._executor.regularize(self.regularizers.select(entry.unet_role), cost)
+        logits = self._executor.regularize(self.regularizers.select(entry.regularizer_role), cost)
         del cost
         # float32 even under bf16 autocast: near-uniform probabilities would otherwise bias the depth
         prob = torch.softmax(logits, dim=1, dtype=torch.float32)

@@ -9,23 +9,25 @@ from typing import Any
 from torch import nn
 
 from mscvp_lit.models.components.hypotheses import HypothesisStrategy
-from mscvp_lit.models.components.unet import UNET_ROLES
+from mscvp_lit.models.components.unet import REGULARIZER_ROLES
 
 
 class LevelPlan(nn.Module):
-    """One plan entry: a hypothesis strategy, the role of the UNet that regularises the level, and
+    """One plan entry: a hypothesis strategy, the role of the regularizer (3D UNet) of the level, and
     whether the network's AUF head (if it has one) filters this level's probabilities."""
 
-    def __init__(self, strategy: HypothesisStrategy, unet: str = "refine", auf: bool = False) -> None:
+    def __init__(self, strategy: HypothesisStrategy, regularizer: str = "refine", auf: bool = False) -> None:
         super().__init__()
         if not isinstance(strategy, HypothesisStrategy):
             raise ValueError(
                 f"plan entry strategy must be a HypothesisStrategy, got {type(strategy).__name__}"
             )
-        if unet not in UNET_ROLES:
-            raise ValueError(f"unknown UNet role {unet!r} in plan entry; expected one of {UNET_ROLES}")
+        if regularizer not in REGULARIZER_ROLES:
+            raise ValueError(
+                f"unknown regularizer role {regularizer!r} in plan entry; expected one of {REGULARIZER_ROLES}"
+            )
         self.strategy = strategy
-        self.unet_role = unet
+        self.regularizer_role = regularizer
         self.carries_auf = bool(auf)
 
     @property
@@ -33,7 +35,7 @@ class LevelPlan(nn.Module):
         return self.strategy.num_hypotheses
 
     def extra_repr(self) -> str:
-        return f"unet={self.unet_role!r}, auf={self.carries_auf}"
+        return f"regularizer={self.regularizer_role!r}, auf={self.carries_auf}"
 
 
 class HypothesisPlan(nn.Module):

@@ -2,12 +2,12 @@
 _target_: mscvp_lit.models.plan.HypothesisPlan
 levels:
   - _target_: mscvp_lit.models.plan.LevelPlan
-    unet: long_range
+    regularizer: long_range
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.UniformFullRange
       num_hypotheses: 48
   - _target_: mscvp_lit.models.plan.LevelPlan
-    unet: long_range
+    regularizer: long_range
     auf: true
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.VarianceBasedRange
@@ -15,7 +15,7 @@ levels:
       lam: 1.5
       keep_valid: true
   - _target_: mscvp_lit.models.plan.LevelPlan
-    unet: refine
+    regularizer: refine
     auf: false
     strategy:
       _target_: mscvp_lit.models.components.hypotheses.VarianceBasedRange

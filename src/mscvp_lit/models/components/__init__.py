@@ -15,7 +15,7 @@ from mscvp_lit.models.components.hypotheses import (
 from mscvp_lit.models.components.unet import (
     CostRegularizationUNet,
     LongRangeRefineRegularizers,
-    SharedRegularizer,
+    SharedRegularizers,
 )
 from mscvp_lit.models.components.warping import HomographyWarper
 
@@ -29,7 +29,7 @@ __all__ = [
     "HypothesisStrategy",
     "LevelContext",
     "LongRangeRefineRegularizers",
-    "SharedRegularizer",
+    "SharedRegularizers",
     "UniformAroundDepth",
     "UniformFullRange",
     "VarianceBasedRange",

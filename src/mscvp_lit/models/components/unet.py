@@ -1,4 +1,9 @@
-"""3D UNet cost regularisation and the policies that share it between pyramid levels."""
+"""3D UNet cost regularisation and the regularizers: which UNet regularises which pyramid level.
+
+Vocabulary: a plan entry names a regularizer *role* ("long_range" or "refine"); a network's
+:class:`Regularizers` (config group ``model/net/regularizers``: ``shared`` or ``u2net``) own the UNets and
+map each role to one of them.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from torch import Tensor, nn
 
 from mscvp_lit.models.components.bands import balanced_band_rows
 
-UNET_ROLES = ("long_range", "refine")
+REGULARIZER_ROLES = ("long_range", "refine")
 BATCHNORM_MODES = ("running", "batch")
 
 
@@ -207,14 +212,14 @@ def _default_factory(in_channels: int) -> nn.Module:
     return CostRegularizationUNet(in_channels)
 
 
-class RegularizerPolicy(nn.Module):
+class Regularizers(nn.Module):
     """Owns the UNets of a network and says which one regularises a plan entry's role."""
 
     def select(self, role: str) -> nn.Module:
         raise NotImplementedError
 
 
-class SharedRegularizer(RegularizerPolicy):
+class SharedRegularizers(Regularizers):
     """One UNet for every pyramid level (CVP-MVSNet)."""
 
     def __init__(self, in_channels: int, unet: UNetFactory | None = None) -> None:
@@ -223,12 +228,12 @@ class SharedRegularizer(RegularizerPolicy):
 
     def select(self, role: str) -> nn.Module:
         """The UNet for a plan entry's role (always the shared one)."""
-        if role not in UNET_ROLES:
-            raise ValueError(f"unknown UNet role {role!r}; expected one of {UNET_ROLES}")
+        if role not in REGULARIZER_ROLES:
+            raise ValueError(f"unknown regularizer role {role!r}; expected one of {REGULARIZER_ROLES}")
         return self.shared
 
 
-class LongRangeRefineRegularizers(RegularizerPolicy):
+class LongRangeRefineRegularizers(Regularizers):
     """MSCVP's "U^2Net": one UNet for the long-range levels, a second one for the refine levels."""
 
     def __init__(self, in_channels: int, unet: UNetFactory | None = None) -> None:
@@ -239,6 +244,6 @@ class LongRangeRefineRegularizers(RegularizerPolicy):
 
     def select(self, role: str) -> nn.Module:
         """The UNet for a plan entry's role ("long_range" or "refine")."""
-        if role not in UNET_ROLES:
-            raise ValueError(f"unknown UNet role {role!r}; expected one of {UNET_ROLES}")
+        if role not in REGULARIZER_ROLES:
+            raise ValueError(f"unknown regularizer role {role!r}; expected one of {REGULARIZER_ROLES}")
         return self.long_range if role == "long_range" else self.refine
