@@ -264,10 +264,12 @@ def test_dtu_standard_split() -> None:
     sets = [set(DTU_TRAIN_SCANS), set(DTU_VAL_SCANS), set(DTU_TEST_SCANS)]
     assert not (sets[0] & sets[1] or sets[0] & sets[2] or sets[1] & sets[2])
     cfg = OmegaConf.load(CONF / "dtu.yaml")
-    assert tuple(cfg.train_scans) == DTU_TRAIN_SCANS
-    assert tuple(cfg.val_scans) == DTU_VAL_SCANS
-    assert tuple(cfg.test_scans) == DTU_TEST_SCANS
+    # the config defers to the one list in data/splits.py
+    assert cfg.train_scans is None and cfg.val_scans is None and cfg.test_scans is None
     dm = DTUDataModule()
+    assert dm.scans["train"] == [f"scan{n}" for n in DTU_TRAIN_SCANS]
+    assert dm.scans["val"] == [f"scan{n}" for n in DTU_VAL_SCANS]
+    assert dm.scans["test"] == [f"scan{n}" for n in DTU_TEST_SCANS]
     assert dm.scans["test"][9] == "scan24"
     with pytest.raises(ValueError, match=r"data\.root is not set"):
         dm.setup("test")

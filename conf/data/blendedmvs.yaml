@@ -1,24 +1,12 @@
 # BlendedMVS low-res (768x576): {scan}/blended_images, cams, rendered_depth_maps; split lists in root.
+defaults:
+  - common/loader@_here_
+  - _self_
+
 _target_: mscvp_lit.data.BlendedMVSDataModule
 root: null
-dtu_gt_root: null
 batch_size: 2
-val_batch_size: null
-test_batch_size: 1
-num_workers: 4
-pin_memory: true
-persistent_workers: true
-train_views: 3
-val_views: 3
-test_views: 5
-train_resize: null
-train_crop: null
-val_resize: ${.train_resize}
-val_crop: ${.train_crop}
-test_resize: null
-test_crop: null
 crop_mode: center
-image_interpolation: area
 train_list: training_list.txt
 val_list: validation_list.txt
 test_list: validation_list.txt
@@ -26,7 +14,3 @@ test_list: validation_list.txt
 train_scans: null
 val_scans: null
 test_scans: null
-depth_num_planes: 256
-on_bad_sample: error
-validate: quick
-shuffle: true

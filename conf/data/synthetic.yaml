@@ -4,29 +4,19 @@
 # Train: 5 scenes x 10 views x 3 of the 7 lights = 150 samples at 64x48, batch 1 (sized for a CPU main job;
 # set image_size=[128,160] or more for a closer look); val: 1 scene (light 3);
 # test: 2 scenes in the DTU evaluation layout, 5 views per sample, with DTU point-cloud ground truth.
+defaults:
+  - common/loader@_here_
+  - _self_
+
 _target_: mscvp_lit.data.SyntheticDataModule
 root: ${paths.cache_dir}/synthetic
 # the generated DTU point-cloud ground truth (SyntheticDataModule.data_dir / "dtu_gt")
 dtu_gt_root: ${.root}/g1_seed${.scene_seed}_${.num_train_scenes}-${.num_val_scenes}-${.num_test_scenes}_${.num_views}v${.num_lights}l_${.image_size[0]}x${.image_size[1]}_${.layout}/dtu_gt
-batch_size: 1
-val_batch_size: null
-test_batch_size: 1
 num_workers: 0
 pin_memory: false
 persistent_workers: false
-train_views: 3
-val_views: 3
-test_views: 5
 # generated image size [H, W]; K is written at this size
 image_size: [48, 64]
-# per-split [H, W] resize / crop (null: keep); e.g. train_resize=[256,320] image_interpolation=nearest
-train_resize: null
-train_crop: null
-val_resize: ${.train_resize}
-val_crop: ${.train_crop}
-test_resize: null
-test_crop: null
-crop_mode: top_left
 image_interpolation: nearest
 num_train_scenes: 5
 num_val_scenes: 1
@@ -38,7 +28,4 @@ scene_seed: 0
 layout: ${oc.select:synthetic_layout,dtu}
 train_lights: [0, 3, 6]
 val_lights: [3]
-depth_num_planes: 256
-on_bad_sample: error
 validate: full
-shuffle: true

@@ -196,7 +196,8 @@ class DTUDataModule(MVSDataModule):
     (default ``root``), test from the ``dtu-test-1200`` layout at ``test_root`` (default ``root``).
 
     Args (beyond :class:`MVSDataModule`):
-        train_scans, val_scans, test_scans: DTU scan numbers (or names); default the standard split.
+        train_scans, val_scans, test_scans: DTU scan numbers (or names); None: the standard split
+            (``mscvp_lit.data.splits``: 79 / 18 / 22 scans).
         train_lights: lights of the training samples (0-6); val_lights (default: train_lights).
         test_light: the light of the test images (3).
     """
@@ -206,9 +207,9 @@ class DTUDataModule(MVSDataModule):
         root: str | Path | None = None,
         train_root: str | Path | None = None,
         test_root: str | Path | None = None,
-        train_scans: Sequence[int | str] = DTU_TRAIN_SCANS,
-        val_scans: Sequence[int | str] = DTU_VAL_SCANS,
-        test_scans: Sequence[int | str] = DTU_TEST_SCANS,
+        train_scans: Sequence[int | str] | None = None,
+        val_scans: Sequence[int | str] | None = None,
+        test_scans: Sequence[int | str] | None = None,
         train_lights: Sequence[int] = (0, 1, 2, 3, 4, 5, 6),
         val_lights: Sequence[int] | None = None,
         test_light: int = 3,
@@ -218,9 +219,9 @@ class DTUDataModule(MVSDataModule):
         self.train_root = Path(train_root) if train_root is not None else None
         self.test_root = Path(test_root) if test_root is not None else None
         self.scans = {
-            "train": _names(train_scans, "train_scans"),
-            "val": _names(val_scans, "val_scans"),
-            "test": _names(test_scans, "test_scans"),
+            "train": _names(DTU_TRAIN_SCANS if train_scans is None else train_scans, "train_scans"),
+            "val": _names(DTU_VAL_SCANS if val_scans is None else val_scans, "val_scans"),
+            "test": _names(DTU_TEST_SCANS if test_scans is None else test_scans, "test_scans"),
         }
         self.lights = {
             "train": tuple(train_lights),
