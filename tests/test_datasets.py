@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
@@ -283,7 +285,10 @@ REQUIRED_KEYS = {
 
 @pytest.mark.parametrize("name", ["synthetic", "dtu", "blendedmvs", "mvsnet_folder"])
 def test_configs_instantiate(name: str, tmp_path: Path) -> None:
-    data = OmegaConf.load(CONF / f"{name}.yaml")
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF.parent), version_base="1.3"):
+        data = compose(f"data/{name}").data  # with the shared keys of data/common/loader.yaml
+    GlobalHydra.instance().clear()
     assert set(data.keys()) >= REQUIRED_KEYS
     assert data.train_views == 3 and data.test_views == 5 and data.on_bad_sample == "error"
     cfg = OmegaConf.create({"paths": {"cache_dir": str(tmp_path)}, "data": data})
