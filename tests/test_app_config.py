@@ -94,12 +94,12 @@ def test_job_name_and_help() -> None:
 def test_schedule_follows_the_data() -> None:
     synthetic = compose_main()
     assert synthetic.trainer.max_epochs == 1
-    assert synthetic.callbacks.test_writer.fusion == "synthetic"
-    assert synthetic.callbacks.test_writer.fusion_overrides is None
+    assert synthetic.callbacks.test_export.fusion == "synthetic"
+    assert synthetic.callbacks.test_export.fusion_overrides is None
     for data in ("dtu", "blendedmvs", "mvsnet_folder"):
         real = compose_main(f"data={data}")
         assert real.trainer.max_epochs == 40, data
-        assert real.callbacks.test_writer.fusion == "cvp", data
+        assert real.callbacks.test_export.fusion == "cvp", data
     assert compose_main("data=dtu", "trainer.max_epochs=3").trainer.max_epochs == 3
 
 

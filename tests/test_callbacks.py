@@ -1,4 +1,4 @@
-"""TestTimeWriter driven by a real ``lightning.Trainer`` on CPU with a module that returns exact depth."""
+"""TestTimeExport driven by a real ``lightning.Trainer`` on CPU with a module that returns exact depth."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import trimesh
 from lightning.pytorch.loggers import WandbLogger
 from torch.utils.data import DataLoader, Dataset
 
-from mscvp_lit.callbacks import TestTimeWriter
+from mscvp_lit.callbacks import TestTimeExport
 from mscvp_lit.data.io import DataFormatError, read_pfm
 from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
 from mscvp_lit.evaluation.gt_depth import backproject_depth
@@ -132,7 +132,7 @@ def run_test(
     **writer_args: Any,
 ):
     out = tmp_path / "run"
-    writer = TestTimeWriter(output_dir=str(out), fusion_overrides={"min_views": 2}, **writer_args)
+    writer = TestTimeExport(output_dir=str(out), fusion_overrides={"min_views": 2}, **writer_args)
     probe = FusionProbe(out)
     trainer = L.Trainer(
         accelerator="cpu",
@@ -212,7 +212,13 @@ def test_dtu_ground_truth_gives_acc_comp_overall(tmp_path: Path) -> None:
     for scan, scene in scenes.items():
         write_dtu_gt(gt_root, int(scan.removeprefix("scan")), scene)
     out, trainer, _writer, _ = run_test(
-        tmp_path, scenes, dtu_gt_root=str(gt_root), write_previews=False, batch_size=4, export_gipuma=True
+        tmp_path,
+        scenes,
+        evaluator="dtu",
+        dtu_gt_root=str(gt_root),
+        write_previews=False,
+        batch_size=4,
+        export_gipuma=True,
     )
     metrics = trainer.callback_metrics
     per_scan = [float(metrics[f"test/{scan}/overall"]) for scan in scenes]
@@ -231,15 +237,15 @@ def test_missing_dtu_ground_truth_fails_before_testing(tmp_path: Path) -> None:
     gt_root = tmp_path / "dtu_gt"
     write_dtu_gt(gt_root, 1, scenes["scan1"])
     with pytest.raises(DataFormatError, match=r"stl002_total\.ply.*scan2.*incomplete"):
-        run_test(tmp_path, scenes, dtu_gt_root=str(gt_root))
+        run_test(tmp_path, scenes, evaluator="dtu", dtu_gt_root=str(gt_root))
     assert not (tmp_path / "run" / "depth").exists()
 
 
 def test_bad_fusion_overrides_are_rejected(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown fusion_overrides"):
-        TestTimeWriter(output_dir=str(tmp_path), fusion_overrides={"reproj": 1.0})
+        TestTimeExport(output_dir=str(tmp_path), fusion_overrides={"reproj": 1.0})
     with pytest.raises(ValueError, match="unknown fusion preset"):
-        TestTimeWriter(output_dir=str(tmp_path), fusion="colmap")
+        TestTimeExport(output_dir=str(tmp_path), fusion="colmap")
 
 
 def test_config_instantiates_the_writer(tmp_path: Path) -> None:
@@ -247,16 +253,19 @@ def test_config_instantiates_the_writer(tmp_path: Path) -> None:
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_writer.yaml")
+    config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_export.yaml")
     root = OmegaConf.create({"paths": {"output_dir": str(tmp_path)}, "data": {}, "seed": 3, "cb": config})
-    writer = instantiate(root.cb.test_writer)
-    assert isinstance(writer, TestTimeWriter)
-    dynamic = instantiate(root.cb.test_writer, fusion="dynamic", fusion_overrides={"conf_threshold": 0.5})
-    assert dynamic.thresholds.min_views == tuple(range(2, 11)) and dynamic.thresholds.conf_threshold == 0.5
+    writer = instantiate(root.cb.test_export)
+    assert isinstance(writer, TestTimeExport)
+    dynamic = instantiate(root.cb.test_export, fusion="dynamic", fusion_overrides={"conf_threshold": 0.5})
+    assert (
+        dynamic.fusion.settings.min_views == tuple(range(2, 11))
+        and dynamic.fusion.settings.conf_threshold == 0.5
+    )
     with pytest.raises(InstantiationException, match="differ in length"):
-        instantiate(root.cb.test_writer, fusion="dynamic", fusion_overrides={"min_views": [1, 2, 3]})
-    assert writer.output_dir == tmp_path and writer.dtu_gt_root is None and writer.seed == 3
-    assert writer.thresholds.conf_threshold == 0.9
+        instantiate(root.cb.test_export, fusion="dynamic", fusion_overrides={"min_views": [1, 2, 3]})
+    assert writer.output_dir == tmp_path and writer.dtu_gt_root is None and writer.evaluator.seed == 3
+    assert writer.fusion.settings.conf_threshold == 0.9
 
 
 @pytest.mark.slow
@@ -264,7 +273,7 @@ def test_two_processes_gather_to_rank_zero(tmp_path: Path) -> None:
     """Under DDP each process sees half of the views; rank 0 still writes and fuses all of them."""
     scenes = build_scans()
     out = tmp_path / "run"
-    writer = TestTimeWriter(output_dir=str(out), fusion_overrides={"min_views": 2}, write_previews=False)
+    writer = TestTimeExport(output_dir=str(out), fusion_overrides={"min_views": 2}, write_previews=False)
     trainer = L.Trainer(
         accelerator="cpu",
         devices=2,
@@ -322,3 +331,90 @@ def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFix
     assert "conf_threshold must be in [0, 1], got 2.0" in capsys.readouterr().err
     assert refuse(["--run-dir", str(tmp_path / "nothing")]) == 2
     assert "no depth maps" in capsys.readouterr().err
+
+
+def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
+    scenes = build_scans()
+    out, trainer, writer, _ = run_test(
+        tmp_path / "none", scenes, evaluator="none", write_previews=False, range_figures_per_scan=0
+    )
+    assert writer.evaluator is None and (out / "points" / "scan1.ply").is_file()
+    content = json.loads((out / "pointcloud_metrics.json").read_text())
+    assert set(content["scans"]["scan1"]) == {"num_views", "num_points"} and content["mean"] == {}
+    assert not any(key.startswith("test/") for key in trainer.callback_metrics)
+    # scans named like DTU scans but no DTU ground truth: fused, not evaluated
+    with pytest.warns(UserWarning, match="evaluator dtu without dtu_gt_root"):
+        out, trainer, _, _ = run_test(tmp_path / "dtu", scenes, evaluator="dtu", write_previews=False)
+    assert set(json.loads((out / "pointcloud_metrics.json").read_text())["scans"]["scan2"]) == {
+        "num_views",
+        "num_points",
+    }
+    with pytest.raises(ValueError, match="unknown point-cloud evaluator 'dtu_gt'"):
+        TestTimeExport(output_dir=str(tmp_path), evaluator="dtu_gt")
+
+
+def test_dtu_evaluator_needs_dtu_scans(tmp_path: Path) -> None:
+    from mscvp_lit.config import ConfigError
+    from mscvp_lit.export import DTUEvaluator
+
+    (tmp_path / "gt").mkdir()
+    with pytest.raises(ConfigError, match=r"not a DTU scan name: 'hololens000'.*gt_depth or none"):
+        DTUEvaluator(tmp_path / "gt").check(["hololens000"])
+
+
+def test_dataset_without_the_export_interface_is_refused(tmp_path: Path) -> None:
+    from mscvp_lit.config import ConfigError
+
+    class NoViews(SceneDataset):
+        reference_views = None  # type: ignore[assignment]
+
+    data = SceneData(build_scans())
+    data.test_dataset = NoViews(build_scans())
+    trainer = L.Trainer(
+        accelerator="cpu",
+        logger=False,
+        callbacks=[TestTimeExport(output_dir=str(tmp_path / "run"))],
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=str(tmp_path),
+    )
+    with pytest.raises(ConfigError, match=r"NoViews lacks reference_views\(scan\)"):
+        trainer.test(ExactDepthModule(), datamodule=data)
+    assert not (tmp_path / "run" / "depth").exists()
+
+
+def test_test_loop_and_run_folder_give_the_same_scan(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The scan structure the test loop fuses equals the one read back from the run folder."""
+    import mscvp_lit.callbacks.test_export as test_export
+    from mscvp_lit.export import fuse_and_evaluate, load_run_scan
+
+    fused = {}
+
+    def spy(scan, *args, **kwargs):
+        fused[scan.scan] = scan
+        return fuse_and_evaluate(scan, *args, **kwargs)
+
+    monkeypatch.setattr(test_export, "fuse_and_evaluate", spy)
+    out, _, _, _ = run_test(tmp_path, build_scans(), write_previews=False, range_figures_per_scan=0)
+    for name, live in fused.items():
+        again = load_run_scan(out, name)
+        assert again.views == live.views == VIEW_IDS and again.sources == live.sources
+        np.testing.assert_array_equal(again.depths, live.depths)
+        np.testing.assert_array_equal(again.confidences, live.confidences)
+        np.testing.assert_allclose(again.intrinsics, live.intrinsics, atol=1e-6)
+        np.testing.assert_allclose(again.extrinsics, live.extrinsics, atol=1e-6)
+        assert again.images is not None and again.images.shape == live.images.shape
+        assert live.depth_gt is not None and again.depth_gt is None  # GT depth stays in the test loop
+
+
+def test_each_data_config_names_its_evaluator() -> None:
+    from hydra import compose, initialize_config_dir
+
+    from mscvp_lit.config import config_dir
+
+    expected = {"synthetic": "dtu", "dtu": "dtu", "blendedmvs": "gt_depth", "mvsnet_folder": "gt_depth"}
+    for data, evaluator in expected.items():
+        with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+            cfg = compose("main", overrides=[f"data={data}"])
+        assert cfg.callbacks.test_export.evaluator == evaluator, data
+    assert cfg.callbacks.test_export.dtu_gt_root is None  # data.dtu_gt_root, the one route

@@ -252,25 +252,24 @@ def test_bad_settings_are_reported(scene: dict) -> None:
         run_preset(bad)
 
 
-def test_writer_records_and_cli_accept_the_preset(
+def test_export_records_and_cli_accept_the_preset(
     tmp_path: Path, scene: dict, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from mscvp_lit.callbacks import TestTimeWriter
-    from mscvp_lit.callbacks.records import ViewRecord
-    from mscvp_lit.callbacks.scan_fusion import fuse_records
+    from mscvp_lit.callbacks import TestTimeExport
     from mscvp_lit.data.io import CameraFile, write_cam_file, write_pair_file, write_pfm
+    from mscvp_lit.export import ScanViews, ViewRecord
     from mscvp_lit.fusion.__main__ import main as refuse
 
-    writer = TestTimeWriter(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"min_views": 2})
-    assert writer.thresholds == FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=2)
+    writer = TestTimeExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"min_views": 2})
+    assert writer.fusion.settings == FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=2)
     with pytest.raises(ValueError, match="unknown fusion_overrides"):
-        TestTimeWriter(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"reproj_px": 1.0})
+        TestTimeExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"reproj_px": 1.0})
 
     views = list(range(len(scene["depths"])))
     arrays = ("depths", "confidences", "images", "intrinsics", "extrinsics")
     records = [ViewRecord("scan1", v, *(scene[k][v] for k in arrays), 1.0, 10.0) for v in views]
     pairs = {v: [s for s in views if s != v] for v in views}
-    points, _ = fuse_records("scan1", records, pairs, "fusibile", writer.thresholds.as_kwargs())
+    points, _ = writer.fusion.fuse(ScanViews.from_records("scan1", records, pairs))
     np.testing.assert_array_equal(points, run_preset(scene, min_views=2)[0])
 
     run = tmp_path / "run"
@@ -289,15 +288,15 @@ def test_writer_records_and_cli_accept_the_preset(
     assert "do not apply to the fusibile method" in capsys.readouterr().err
 
 
-def test_writer_config_selects_the_preset(tmp_path: Path) -> None:
+def test_export_config_selects_the_preset(tmp_path: Path) -> None:
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_writer.yaml")
+    config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_export.yaml")
     root = OmegaConf.create({"paths": {"output_dir": str(tmp_path)}, "data": {}, "seed": 0, "cb": config})
-    writer = instantiate(root.cb.test_writer, fusion="fusibile", fusion_overrides={"disp_threshold": 0.25})
-    assert writer.fusion_name == "fusibile"
-    assert writer.thresholds == FusibileSettings(conf_threshold=0.8, disp_threshold=0.25, min_views=3)
+    writer = instantiate(root.cb.test_export, fusion="fusibile", fusion_overrides={"disp_threshold": 0.25})
+    assert writer.fusion.preset == "fusibile"
+    assert writer.fusion.settings == FusibileSettings(conf_threshold=0.8, disp_threshold=0.25, min_views=3)
 
 
 @pytest.mark.gpu

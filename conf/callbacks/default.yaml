@@ -1,5 +1,5 @@
 defaults:
   - model_checkpoint
   - progress
-  - test_writer
+  - test_export
   - _self_

@@ -1,6 +1,10 @@
 # @package _global_
-# A run on data=blendedmvs: the full schedule (trainer/default.yaml: 40 epochs, the paper's) and the fusion
-# thresholds of callbacks/test_writer.yaml (the real preset), unless an experiment or the command line
-# overrides them. Selected by main.yaml from the data choice.
+# A run on data=blendedmvs: the full schedule (trainer/default.yaml: 40 epochs, the paper's), the fusion
+# thresholds of callbacks/test_export.yaml (the real preset) and the data's point-cloud evaluator,
+# unless an experiment or the command line overrides them. Selected by main.yaml from the data choice.
 trainer:
   max_epochs: 40
+callbacks:
+  test_export:
+    # clouds from the test set's GT depth
+    evaluator: gt_depth

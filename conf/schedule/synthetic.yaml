@@ -1,11 +1,13 @@
 # @package _global_
 # What a run on the built-in synthetic scenes trains for and fuses with, unless an experiment or the
-# command line says otherwise: the main job's CPU schedule (a few minutes on 2 cores) and the
-# `synthetic` fusion preset, loose enough for a network trained that briefly on 64x48 images (its
-# confidence stays near 0.6 and its depth error is a few percent). Selected by main.yaml from the
-# data choice (conf/schedule/<data>.yaml).
+# command line says otherwise: the main job's CPU schedule (a few minutes on 2 cores), the DTU
+# evaluation of its clouds and the `synthetic` fusion preset, loose enough for a network trained that
+# briefly on 64x48 images (its confidence stays near 0.6 and its depth error is a few percent). Selected
+# by main.yaml from the data choice (conf/schedule/<data>.yaml).
 trainer:
   max_epochs: 1
 callbacks:
-  test_writer:
+  test_export:
     fusion: synthetic
+    # the generated DTU point-cloud ground truth (data.dtu_gt_root)
+    evaluator: dtu

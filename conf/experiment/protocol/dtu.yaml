@@ -26,5 +26,5 @@ data:
   batch_size: 8
 
 callbacks:
-  test_writer:
+  test_export:
     fusion: fusibile

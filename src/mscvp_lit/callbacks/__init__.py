@@ -1,5 +1,5 @@
-"""Test-time callbacks: depth / confidence export, previews, fusion and point-cloud evaluation."""
+"""Test-time callbacks: the export of depth / confidence maps, previews, fused clouds and their metrics."""
 
-from mscvp_lit.callbacks.test_writer import TestTimeWriter
+from mscvp_lit.callbacks.test_export import TestTimeExport
 
-__all__ = ["TestTimeWriter"]
+__all__ = ["TestTimeExport"]

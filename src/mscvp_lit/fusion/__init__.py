@@ -1,6 +1,6 @@
 """Depth-map fusion into coloured point clouds: :func:`fuse` with a named preset (geometric consistency or
-Gipuma's fusibile rule), Gipuma workspace export, re-fusion of a test run folder
-(``python -m mscvp_lit.fusion``)."""
+Gipuma's fusibile rule) and Gipuma workspace export. ``python -m mscvp_lit.fusion`` fuses a finished test
+run again (through :mod:`mscvp_lit.export`, like the test loop)."""
 
 from mscvp_lit.fusion.api import fuse, fusion_settings
 from mscvp_lit.fusion.consistency import consistency_mask, reproject_source
@@ -14,7 +14,6 @@ from mscvp_lit.fusion.presets import (
     FusionThresholds,
     fusion_preset,
 )
-from mscvp_lit.fusion.run_dir import load_run_scan, run_scans
 
 __all__ = [
     "FUSION_PRESETS",
@@ -28,10 +27,8 @@ __all__ = [
     "fusibile_command",
     "fusion_preset",
     "fusion_settings",
-    "load_run_scan",
     "read_dmb",
     "reproject_source",
-    "run_scans",
     "write_gipuma_workspace",
     "write_ply",
 ]

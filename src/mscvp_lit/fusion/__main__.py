@@ -3,41 +3,36 @@
 Writes ``<out>/points/<scan>_<preset>.ply`` (``--out`` defaults to the run folder; overridden settings
 join the name, e.g. ``scan24_cvp_conf_threshold0.5.ply``, and an existing cloud is only replaced with
 ``--overwrite``) and prints one JSON object per scan (with DTU metrics when ``--dtu-gt`` is given; values
-that are not finite are ``null``).
+that are not finite are ``null``). Scans are read, fused and evaluated by :mod:`mscvp_lit.export`, as in
+the test loop.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import torch
 
-from mscvp_lit.fusion.api import fuse, fusion_settings
-from mscvp_lit.fusion.ply import write_ply
+from mscvp_lit.export import (
+    DTUEvaluator,
+    RunLayout,
+    ScanFusion,
+    fuse_and_evaluate,
+    load_run_scan,
+    run_scans,
+)
+from mscvp_lit.export.summary import finite_or_none
+from mscvp_lit.fusion.api import fusion_settings
 from mscvp_lit.fusion.presets import FUSION_PRESETS
-from mscvp_lit.fusion.run_dir import load_run_scan, run_scans
 
 
 def cloud_name(scan: str, preset: str, overrides: dict[str, object]) -> str:
-    """``<scan>_<preset>[_<key><value>...].ply``: other settings never share a file."""
-    parts = [scan, preset] + [f"{k}{v}" for k, v in sorted(overrides.items()) if v is not None]
-    return "_".join(parts) + ".ply"
-
-
-def json_ready(value: object) -> object:
-    """``value`` with NaN / inf floats as None (JSON has no NaN)."""
-    if isinstance(value, dict):
-        return {k: json_ready(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_ready(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    """``<scan>_<preset>[_<key><value>...]``: other settings never share a file."""
+    return "_".join([scan, preset] + [f"{k}{v}" for k, v in sorted(overrides.items()) if v is not None])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -65,46 +60,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         "disp_threshold": args.disp_threshold,
     }
     try:
-        settings = fusion_settings(args.preset, **overrides)
+        fusion = ScanFusion(args.preset, fusion_settings(args.preset, **overrides))
+        evaluator = DTUEvaluator(Path(args.dtu_gt)) if args.dtu_gt else None
         scans = args.scans or run_scans(args.run_dir)
-        out = Path(args.out or args.run_dir)
-        plys = {scan: out / "points" / cloud_name(scan, args.preset, overrides) for scan in scans}
+        out = RunLayout(Path(args.out or args.run_dir))
+        plys = {scan: out.points(cloud_name(scan, args.preset, overrides)) for scan in scans}
         existing = [str(p) for p in plys.values() if p.exists()]
         if existing and not args.overwrite:
             raise FileExistsError(
                 f"{', '.join(existing)} exist(s) (fused before with these settings): pass --overwrite "
                 "to replace, or --out DIR"
             )
+        if evaluator is not None:
+            evaluator.check(scans)
         for scan in scans:
-            data = load_run_scan(args.run_dir, scan)
-            tensors = {
-                k: torch.from_numpy(data[k]).to(args.device)
-                for k in ("depths", "confidences", "intrinsics", "extrinsics")
-            }
-            images = None if data["images"] is None else torch.from_numpy(data["images"]).to(args.device)
-            points, colors = fuse(
-                tensors["depths"],
-                tensors["confidences"],
-                tensors["intrinsics"],
-                tensors["extrinsics"],
-                data["pairs"],
-                images,
-                preset=args.preset,
-                **settings.as_kwargs(),  # type: ignore[arg-type]
-            )
-            ply = plys[scan]
-            write_ply(ply, points, colors)
-            report: dict[str, object] = {
+            views = load_run_scan(args.run_dir, scan)
+            metrics = fuse_and_evaluate(views, fusion, evaluator, plys[scan], args.device)
+            report = {
                 "scan": scan,
-                "ply": str(ply),
-                "num_points": len(points),
-                "num_views": len(data["views"]),
+                "ply": str(plys[scan]),
+                "num_points": metrics.pop("num_points"),
+                "num_views": metrics.pop("num_views"),
+                **metrics,
             }
-            if args.dtu_gt:
-                from mscvp_lit.evaluation.dtu import evaluate_scan
-
-                report.update(evaluate_scan(points, args.dtu_gt, scan))
-            print(json.dumps(json_ready(report), allow_nan=False))
+            print(json.dumps(finite_or_none(report), allow_nan=False))
     except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""Per-view test results, moved off the device as plain numpy so they can be buffered and gathered."""
+"""Per-view test results, moved off the device as plain numpy so that they can be gathered and buffered."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 from torch import Tensor
 
-from mscvp_lit.types import MVSBatch
+from mscvp_lit.types import MVSBatch, TestStepOutput
 
 
 @dataclass
@@ -40,12 +40,12 @@ def _numpy(tensor: Tensor, dtype: Any = np.float32) -> np.ndarray:
 
 
 def records_from_batch(
-    outputs: dict[str, Any], batch: MVSBatch, keep_levels: set[tuple[str, int]] | None = None
+    outputs: TestStepOutput, batch: MVSBatch, keep_levels: set[tuple[str, int]] | None = None
 ) -> list[ViewRecord]:
     """Split a test batch and the ``test_step`` outputs into per-view records.
 
     Args:
-        outputs: ``{"depth": [B,H,W], "confidence": [B,H,W], "levels": [{depth, hyp_min, hyp_max}]}``.
+        outputs: the :class:`~mscvp_lit.types.TestStepOutput` of the batch (depth, confidence [B,H,W]).
         batch: the MVSBatch (reference view at index 0).
         keep_levels: (scan, view) pairs whose per-level outputs are kept (None: none).
     """

@@ -1,8 +1,12 @@
-# Test-time outputs: PFM depth/confidence per view, PNG previews, depth-search-range figures (paper Fig. 3b),
-# fused point clouds per scan and their metrics (DTU ground truth where data.dtu_gt_root is set).
-test_writer:
-  _target_: mscvp_lit.callbacks.TestTimeWriter
+# Test-time export: PFM depth/confidence per view, PNG previews, depth-search-range figures (paper Fig. 3b),
+# fused point clouds per scan and their metrics (pointcloud_metrics.json).
+test_export:
+  _target_: mscvp_lit.callbacks.TestTimeExport
   output_dir: ${paths.output_dir}
+  # point-cloud evaluation of each fused scan (conf/schedule/<data>.yaml sets the data's):
+  # dtu: DTU point clouds under dtu_gt_root (test/acc, comp, overall; none without dtu_gt_root)
+  # gt_depth: clouds back-projected from the test set's GT depth (test/gt_acc, ...) | none
+  evaluator: gt_depth
   dtu_gt_root: ${oc.select:data.dtu_gt_root,null}
   # cvp: conf > 0.9, 0.5 px, 1 %, >= 3 views | mvsnet: 0.8, 1 px, 1 %, 3 | dynamic: D2HC-RMVSNet check
   # fusibile: Gipuma's fusibile rule (the paper's): prob >= 0.8, disparity 0.13, >= 3 views, all views

@@ -1,0 +1,69 @@
+"""A fusion preset with its settings, applied to one scan: the fused cloud, or a fusibile workspace."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from mscvp_lit.export.scan import ScanViews
+from mscvp_lit.fusion import FusionSettings, fuse, fusion_preset, write_gipuma_workspace
+
+
+@dataclass(frozen=True)
+class ScanFusion:
+    """``preset``: a name of ``FUSION_PRESETS``; ``settings``: its settings with any overrides applied."""
+
+    preset: str
+    settings: FusionSettings
+
+    @classmethod
+    def from_config(cls, preset: str, overrides: Mapping[str, Any] | None = None) -> ScanFusion:
+        """The preset with ``overrides`` (config values: lists become tuples) replacing its settings;
+        raises ValueError naming a key the preset lacks."""
+        settings = fusion_preset(preset)
+        allowed = settings.as_kwargs()
+        unknown = set(overrides or {}) - set(allowed)
+        if unknown:
+            raise ValueError(
+                f"unknown fusion_overrides {sorted(unknown)} for preset {preset!r}; allowed {sorted(allowed)}"
+            )
+        merged = {
+            k: tuple(v) if isinstance(v, Sequence) and not isinstance(v, str) else v
+            for k, v in {**allowed, **dict(overrides or {})}.items()
+        }
+        return cls(preset, settings.with_overrides(**merged))
+
+    def fuse(self, scan: ScanViews, device: torch.device | str = "cpu") -> tuple[np.ndarray, np.ndarray]:
+        """Fuse the scan's views on ``device``: points [N,3] float32, colors [N,3] uint8."""
+
+        def tensor(array: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(array).to(device)
+
+        return fuse(
+            tensor(scan.depths),
+            tensor(scan.confidences),
+            tensor(scan.intrinsics),
+            tensor(scan.extrinsics),
+            scan.sources,
+            None if scan.images is None else tensor(scan.images),
+            preset=self.preset,
+            **self.settings.as_kwargs(),  # type: ignore[arg-type]
+        )
+
+    def write_gipuma_workspace(self, scan: ScanViews, folder: Path) -> Path:
+        """A fusibile workspace of the scan (depths below the preset's confidence threshold zeroed)."""
+        return write_gipuma_workspace(
+            folder,
+            [f"{v:08d}.png" for v in scan.views],
+            scan.depths,
+            scan.confidences,
+            scan.intrinsics,
+            scan.extrinsics,
+            scan.images,
+            conf_threshold=self.settings.conf_threshold,
+        )
