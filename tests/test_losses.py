@@ -344,7 +344,12 @@ def _direct_paper_loss(case: dict, gamma: float, cap: float) -> torch.Tensor:
         if "auf_sigma" not in level:
             continue
         distance = (level["hypotheses"] - gt.unsqueeze(1)).abs()
-        scaled = torch.exp(-distance / level["auf_sigma"].unsqueeze(1))
+        # the spread is at least one hypothesis interval (the band is evenly spaced)
+        spacing = (level["hypotheses"][:, -1] - level["hypotheses"][:, 0]) / (
+            level["hypotheses"].shape[1] - 1
+        )
+        sigma = torch.maximum(level["auf_sigma"], spacing)
+        scaled = torch.exp(-distance / sigma.unsqueeze(1))
         p_gt = scaled / scaled.sum(dim=1, keepdim=True)
         weight = torch.minimum((1.0 - p_gt) ** (-gamma), torch.tensor(cap, dtype=p_gt.dtype))
         log_prob = torch.log(level["prob"])  # the network's single softmax
@@ -356,7 +361,7 @@ def _direct_paper_loss(case: dict, gamma: float, cap: float) -> torch.Tensor:
 
 @pytest.mark.parametrize(("gamma", "halfwidth"), [(0.0, 40.0), (5.0, 40.0), (50.0, 40.0), (50.0, 400.0)])
 def test_paper_loss_matches_direct_computation(gamma: float, halfwidth: float) -> None:
-    # halfwidth 400 mm: spacing 26 mm >> sigma, so p_gt ~ 1 and the cap is active at most pixels
+    # halfwidth 400 mm: spacing 26 mm > sigma (12.5 .. 18.5), so the spread is the spacing
     case = make_case(band_halfwidth=halfwidth)
     terms = PaperLoss(focal_gamma=gamma)(case["output"], case["depth_gt"], case["mask"])
     expected = _direct_paper_loss(case, gamma, cap=1.0e4)
@@ -407,6 +412,28 @@ def test_paper_loss_finite_where_code_loss_overflows(gamma: float) -> None:
         with pytest.warns(NonFiniteLossWarning):
             code_terms = CodeLoss()(case["output"], case["depth_gt"], case["mask"])
         assert torch.isinf(code_terms["stage1_focal"])
+
+
+def test_paper_target_spread_is_at_least_one_hypothesis_interval() -> None:
+    """Hypotheses 64.5 mm apart and an AUF spread of 5..10 mm (a metres-deep scene early in training):
+    without the floor the target is one-hot and the focal term is the weight cap times the
+    cross-entropy; with it the focal weight stays far below the cap."""
+    case = make_case(dtype=torch.float32, band_halfwidth=1000.0, alpha_c=1.0, beta_c=1.0)
+    args = (case["output"], case["depth_gt"], case["mask"])
+    level = case["output"]["levels"][1]
+    unfloored = PaperLoss(min_sigma_intervals=0.0)
+    floored = PaperLoss()
+    cross_entropy = PaperLoss(focal_gamma=0.0, min_sigma_intervals=0.0)(*args)["stage1_focal"]
+    assert unfloored(*args)["stage1_focal"] > 0.5e4 * cross_entropy
+    sigma = floored.target_spread(level, level["hypotheses"])
+    spacing = 2000.0 / 31
+    assert torch.allclose(sigma, torch.full_like(sigma, spacing), rtol=1e-5)
+    assert torch.equal(unfloored.target_spread(level, level["hypotheses"]), level["auf_sigma"])
+    target = unimodal_target(level["hypotheses"], case["depth_gt"][:, ::2, ::2], sigma)
+    assert focal_weight(target, 5.0).max() < 100.0
+    assert floored(*args)["stage1_focal"] < 50.0 * cross_entropy
+    with pytest.raises(ValueError, match="min_sigma_intervals must be >= 0"):
+        PaperLoss(min_sigma_intervals=-1.0)
 
 
 def test_code_loss_warns_once_naming_the_term() -> None:

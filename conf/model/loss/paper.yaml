@@ -17,5 +17,13 @@ focal_gamma: 5.0
 max_focal_weight: 1.0e4
 # lower bound of the unimodal target spread, in depth units
 min_sigma: 1.0e-3
+# ... and in hypothesis intervals (the pixel's spacing of the AUF level's hypotheses; 0: off). The AUF
+# spread (alpha_c (1 - f) + beta_c, 9..22 at the start) is in depth units on DTU's millimetre scale; on a
+# metres-deep scene the DHS2 band starts 90 mm apart (hololens_mini at 128x192), the target is one-hot,
+# 87 % of pixels hit the weight cap and the focal term is cap x cross-entropy (2.6e4; x lambda_sf =
+# 2.6e5 against a regression of 2.8e3). One interval keeps the target a distribution over the
+# hypotheses the level has: focal term 45 on the same batch (experiments/README.md, "Learning on real
+# hand-held frames").
+min_sigma_intervals: 1.0
 # valid ground truth: mask & depth > min_depth
 min_depth: 0.0

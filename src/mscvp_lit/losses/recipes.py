@@ -245,7 +245,15 @@ class PaperLoss(MVSLoss):
 
     - SL1: smooth L1 (beta 1) over valid pixels (the paper writes L1; the code uses smooth L1).
     - L_SF: stereo focal loss on ``log_softmax`` of the LOGITS (a single softmax), target
-      ``unimodal_target(hypotheses, gt, max(auf_sigma, min_sigma))``, mean over valid pixels.
+      ``unimodal_target(hypotheses, gt, sigma)``, mean over valid pixels, with
+      ``sigma = max(auf_sigma, min_sigma, min_sigma_intervals * spacing)`` and ``spacing`` the pixel's
+      mean distance between neighbouring hypotheses (no gradient). The AUF head's spread is in depth
+      units on the scale of DTU (the paper's 9..22, the code's 5..10 mm); where the hypotheses are
+      sparser than that (a wide DHS2 band on a metres-deep scene: 90 mm apart at the start of training
+      on hololens_mini) the target is one-hot, its focal weight hits the cap at almost every pixel and
+      the focal term becomes cap x cross-entropy (2.6e4, x lambda_sf = 2.6e5 against a regression of
+      2.8e3). A spread of at least one hypothesis interval keeps the target a distribution over the
+      hypotheses the level actually has, so the weight stays near its AcfNet range (tens at gamma 5).
       Focal weight: ``(1 - P_gt)^-gamma`` computed in log space (``-gamma * log1p(-P_gt)``, P_gt
       clamped below 1 - eps) and clamped at ``max_focal_weight``. Choice: a clamp rather than a
       per-pixel normalisation, so the weight is the paper's exactly wherever it is <= the cap (all
@@ -262,6 +270,8 @@ class PaperLoss(MVSLoss):
             default of ``conf/model/loss/paper.yaml``, which explains the choice).
         max_focal_weight: cap of the focal weight (>= 1).
         min_sigma: lower bound of the target spread (depth units), keeps the target defined.
+        min_sigma_intervals: lower bound of the target spread in units of the pixel's hypothesis
+            spacing (0 disables it: the spread is the AUF head's alone).
         min_depth: valid = mask & (gt > min_depth).
     """
 
@@ -273,6 +283,7 @@ class PaperLoss(MVSLoss):
         focal_gamma: float = 5.0,
         max_focal_weight: float = DEFAULT_MAX_FOCAL_WEIGHT,
         min_sigma: float = 1.0e-3,
+        min_sigma_intervals: float = 1.0,
         min_depth: float = 0.0,
     ) -> None:
         super().__init__(level_weights, min_depth)
@@ -280,6 +291,8 @@ class PaperLoss(MVSLoss):
             raise ValueError(f"max_focal_weight must be >= 1, got {max_focal_weight}")
         if not min_sigma > 0.0:
             raise ValueError(f"min_sigma must be > 0, got {min_sigma}")
+        if not min_sigma_intervals >= 0.0:
+            raise ValueError(f"min_sigma_intervals must be >= 0, got {min_sigma_intervals}")
         if not math.isfinite(focal_gamma):
             raise ValueError(f"focal_gamma must be finite, got {focal_gamma}")
         self.lambda_sf = float(lambda_sf)
@@ -287,6 +300,15 @@ class PaperLoss(MVSLoss):
         self.focal_gamma = float(focal_gamma)
         self.max_focal_weight = float(max_focal_weight)
         self.min_sigma = float(min_sigma)
+        self.min_sigma_intervals = float(min_sigma_intervals)
+
+    def target_spread(self, level: LevelOutput, hypotheses: Tensor) -> Tensor:
+        """The unimodal target's spread [B,h,w]: the AUF head's, floored (see the class docstring)."""
+        sigma = level["auf_sigma"].clamp_min(self.min_sigma)  # type: ignore[typeddict-item]
+        if self.min_sigma_intervals > 0 and hypotheses.shape[1] > 1:
+            spacing = (hypotheses[:, 1:] - hypotheses[:, :-1]).detach().abs().mean(dim=1)
+            sigma = torch.maximum(sigma, self.min_sigma_intervals * spacing)
+        return sigma
 
     def compute(
         self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
@@ -302,7 +324,7 @@ class PaperLoss(MVSLoss):
                 continue
             hypotheses = _require(level, index, "hypotheses", "PaperLoss")
             logits = _require(level, index, "logits", "PaperLoss")
-            sigma = level["auf_sigma"].clamp_min(self.min_sigma)  # type: ignore[typeddict-item]
+            sigma = self.target_spread(level, hypotheses)
             # invalid pixels get a dummy depth so that their (masked-out) target stays finite
             target = unimodal_target(hypotheses, torch.where(valid, gt, 0.0), sigma)
             focal = stereo_focal_loss(
