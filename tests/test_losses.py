@@ -14,18 +14,18 @@ from hydra.utils import instantiate
 
 from mscvp_lit.compat.loss import official_term_name
 from mscvp_lit.losses import (
-    CodeLoss,
     CVPLoss,
     NonFiniteLossWarning,
     PaperLoss,
+    ReleasedLoss,
     confidence_loss,
-    confidence_loss_code,
+    confidence_loss_released,
     downsample_gt,
     focal_weight,
     resolve_level_weights,
     smooth_l1_masked,
     stereo_focal_loss,
-    stereo_focal_loss_code,
+    stereo_focal_loss_released,
     unimodal_target,
 )
 from mscvp_lit.types import LevelOutput, NetworkOutput
@@ -169,7 +169,7 @@ def test_focal_loss_is_cross_entropy_at_gamma_zero() -> None:
     stable = stereo_focal_loss(F.log_softmax(logits, dim=1), target, mask, gamma=0.0)
     torch.testing.assert_close(stable, cross_entropy[mask].mean())
     # the released form: log_softmax of its first argument, mean over all pixels with invalid ones zeroed
-    code = stereo_focal_loss_code(logits, target, mask, gamma=0.0)
+    code = stereo_focal_loss_released(logits, target, mask, gamma=0.0)
     torch.testing.assert_close(code, (cross_entropy * mask).mean())
 
 
@@ -217,7 +217,7 @@ def test_focal_weight_rejects_bad_parameters() -> None:
 def test_confidence_losses() -> None:
     f = torch.tensor([[[0.0, 0.25], [0.5, 1.0]]], requires_grad=True)
     mask = torch.tensor([[[False, True], [True, True]]])
-    code = confidence_loss_code(f)
+    code = confidence_loss_released(f)
     expected_code = sum(math.log1p(math.exp(-v)) for v in (0.0, 0.25, 0.5, 1.0)) / 4
     assert code.item() == pytest.approx(expected_code, rel=1e-6)
     stable = confidence_loss(f, mask)
@@ -324,7 +324,7 @@ def _direct_code_loss(case: dict, gamma: float) -> dict[str, torch.Tensor]:
 @pytest.mark.parametrize("gamma", [0.0, 5.0, 50.0])
 def test_code_loss_matches_direct_computation(gamma: float) -> None:
     case = make_case(band_halfwidth=40.0)
-    terms = CodeLoss(focal_gamma=gamma)(case["output"], case["depth_gt"], case["mask"])
+    terms = ReleasedLoss(focal_gamma=gamma)(case["output"], case["depth_gt"], case["mask"])
     expected = _direct_code_loss(case, gamma)
     assert set(terms) == set(expected)
     for name, value in expected.items():
@@ -376,7 +376,7 @@ def test_paper_loss_matches_direct_computation(gamma: float, halfwidth: float) -
     }
 
 
-@pytest.mark.parametrize("recipe", [CodeLoss, PaperLoss])
+@pytest.mark.parametrize("recipe", [ReleasedLoss, PaperLoss])
 def test_gradients_reach_auf_outputs_and_their_scalars(recipe: type) -> None:
     case = make_case(dtype=torch.float32, band_halfwidth=40.0)
     level = case["output"]["levels"][1]
@@ -410,7 +410,7 @@ def test_paper_loss_finite_where_code_loss_overflows(gamma: float) -> None:
         assert leaf.grad is None or torch.isfinite(leaf.grad).all(), name
     if gamma == 50.0:
         with pytest.warns(NonFiniteLossWarning):
-            code_terms = CodeLoss()(case["output"], case["depth_gt"], case["mask"])
+            code_terms = ReleasedLoss()(case["output"], case["depth_gt"], case["mask"])
         assert torch.isinf(code_terms["stage1_focal"])
 
 
@@ -438,7 +438,7 @@ def test_paper_target_spread_is_at_least_one_hypothesis_interval() -> None:
 
 def test_code_loss_warns_once_naming_the_term() -> None:
     case = make_case(dtype=torch.float32, band_halfwidth=1000.0, alpha_c=1.0, beta_c=1.0)
-    loss = CodeLoss()
+    loss = ReleasedLoss()
     with pytest.warns(NonFiniteLossWarning, match=r"stage1_focal=inf") as record:
         loss(case["output"], case["depth_gt"], case["mask"])
     assert len([w for w in record if issubclass(w.category, NonFiniteLossWarning)]) == 1
@@ -451,7 +451,7 @@ def test_code_loss_warns_once_naming_the_term() -> None:
     finite_case = make_case(dtype=torch.float32, band_halfwidth=40.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error", NonFiniteLossWarning)
-        CodeLoss()(finite_case["output"], finite_case["depth_gt"], finite_case["mask"])
+        ReleasedLoss()(finite_case["output"], finite_case["depth_gt"], finite_case["mask"])
 
 
 def test_levels_without_auf_get_regression_only_and_every_level_its_own_weight() -> None:
@@ -470,7 +470,7 @@ def test_levels_without_auf_get_regression_only_and_every_level_its_own_weight()
     with pytest.raises(ValueError, match=r"level_weights has 3 entries .* trains 4 levels"):
         PaperLoss()(case["output"], case["depth_gt"], case["mask"])
     no_auf = make_case(auf_stage=None)
-    terms = CodeLoss()(no_auf["output"], no_auf["depth_gt"], no_auf["mask"])
+    terms = ReleasedLoss()(no_auf["output"], no_auf["depth_gt"], no_auf["mask"])
     assert set(terms) == {"total", "stage0_sl1", "stage1_sl1", "stage2_sl1"}
 
 
@@ -480,7 +480,7 @@ def test_recipes_reject_inconsistent_inputs() -> None:
         PaperLoss()(case["output"], case["depth_gt"], case["mask"].float())
     del case["output"]["levels"][1]["auf_sigma"]
     with pytest.raises(ValueError, match="level 1 has auf_confidence but not auf_sigma"):
-        CodeLoss()(case["output"], case["depth_gt"], case["mask"])
+        ReleasedLoss()(case["output"], case["depth_gt"], case["mask"])
     case = make_case()
     case["output"]["levels"][1]["auf_sigma"] = case["output"]["levels"][1]["auf_sigma"].unsqueeze(1)
     with pytest.raises(ValueError, match="auf_sigma must be"):
@@ -491,7 +491,9 @@ def test_recipes_reject_inconsistent_inputs() -> None:
 # configs
 
 
-@pytest.mark.parametrize(("name", "cls"), [("paper", PaperLoss), ("code", CodeLoss), ("cvp", CVPLoss)])
+@pytest.mark.parametrize(
+    ("name", "cls"), [("paper", PaperLoss), ("released", ReleasedLoss), ("cvp", CVPLoss)]
+)
 def test_loss_configs_instantiate(name: str, cls: type) -> None:
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         cfg = compose(overrides=[f"+model/loss={name}"])
@@ -547,7 +549,7 @@ def test_code_loss_reproduces_official_terms_from_stored_outputs(mscvp_train_fix
         "confidence": torch.zeros_like(depth_gt),
         "levels": levels[::-1],  # the official lists are finest first, the project's coarsest first
     }
-    terms = {official_term_name(k, 3): v for k, v in CodeLoss()(output, depth_gt, mask).items()}
+    terms = {official_term_name(k, 3): v for k, v in ReleasedLoss()(output, depth_gt, mask).items()}
     official = fx["loss_terms"]
     for name in ("level0_sl1", "level1_sl1", "level2_sl1", "level1_confidence"):
         assert terms[name].item() == pytest.approx(official[name], rel=1e-5), name
@@ -637,7 +639,7 @@ OFFICIAL_MSCVP_SCALARS = {
 
 @pytest.mark.slow
 def test_code_loss_replays_the_official_training_loss(mscvp_train_fixture: dict) -> None:
-    """The official weights in the faithful network, one train-mode forward, CodeLoss: the official
+    """The official weights in the faithful network, one train-mode forward, ReleasedLoss: the official
     loss and every term within 1e-5 relative."""
     pytest.importorskip("mscvp_lit.models.network")
     weights_file = MSCVP_TRAIN_FIXTURE.with_name("mscvp_mvsnet_weights.pt")
@@ -667,7 +669,7 @@ def test_code_loss_replays_the_official_training_loss(mscvp_train_fixture: dict)
         inputs["depth_max"],
     )
     depth_gt = mscvp_train_fixture["depth_gt_list"][0]
-    terms = CodeLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
+    terms = ReleasedLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
     terms = {official_term_name(k, 3): v for k, v in terms.items()}
     assert terms["total"].item() == pytest.approx(mscvp_train_fixture["loss"].item(), rel=1e-5)
     for name in ("level0_sl1", "level1_focal", "level1_sl1", "level1_confidence", "level2_sl1"):

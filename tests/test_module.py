@@ -11,7 +11,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
-from mscvp_lit.losses import CodeLoss, PaperLoss
+from mscvp_lit.losses import PaperLoss, ReleasedLoss
 from mscvp_lit.models.module import MVSModule, NonFiniteLossError
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -35,7 +35,7 @@ BATCH = {"scan": ["scan24"], "view_ids": torch.tensor([[3, 1, 2]])}
 def test_nonfinite_message_carries_the_loss_hint() -> None:
     terms = {"total": torch.tensor(float("inf")), "stage1_focal": torch.tensor(float("inf"))}
     with pytest.raises(NonFiniteLossError, match=r"scan24/view3.*stage1_focal.*overflows float32") as info:
-        _module(CodeLoss())._non_finite("loss", BATCH, terms)  # type: ignore[arg-type]
+        _module(ReleasedLoss())._non_finite("loss", BATCH, terms)  # type: ignore[arg-type]
     assert "stop_on_nonfinite_loss=false" in str(info.value)
     with pytest.raises(NonFiniteLossError) as plain:
         _module(PaperLoss())._non_finite("loss", BATCH, terms)  # type: ignore[arg-type]

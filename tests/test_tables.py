@@ -250,18 +250,22 @@ def test_runs_with_extra_overrides_become_separate_rows(tmp_path: Path) -> None:
     smoke = ["debug=smoke"]
     make_job(tmp_path, "0", "ablation_ms", metrics=cloud_metrics(0.3, 0.3), overrides=smoke)
     make_job(
-        tmp_path, "1", "ablation_ms", metrics=cloud_metrics(0.5, 0.5), overrides=[*smoke, "model/loss=code"]
+        tmp_path,
+        "1",
+        "ablation_ms",
+        metrics=cloud_metrics(0.5, 0.5),
+        overrides=[*smoke, "model/loss=released"],
     )
     make_job(tmp_path, "2", "ablation_cvp", metrics=cloud_metrics(0.4, 0.4), overrides=smoke)
     table = collect(load_paper_table("table3", PAPER_DIR), read_sweep(tmp_path))
     rows = [row for row in table.rows if row.paper.experiment == "ablation_ms"]
-    assert [row.variant for row in rows] == [(), ("model/loss=code",)]
+    assert [row.variant for row in rows] == [(), ("model/loss=released",)]
     assert [row.cells["acc"].mean for row in rows] == [pytest.approx(0.3), pytest.approx(0.5)]
     # an override shared by every run is reported once, not as a variant
     assert table.common_overrides == ("debug=smoke",)
     markdown = to_markdown(table)
     assert "overrides of every run: debug=smoke" in markdown
-    assert "| ablation_ms [model/loss=code] |" in markdown
+    assert "| ablation_ms [model/loss=released] |" in markdown
     assert "| ablation_cvp |" in markdown
 
 

@@ -7,7 +7,7 @@ level_weights: [0.5, 1.0, 2.0]
 lambda_sf: 10.0
 lambda_c: 80.0
 # The paper gives no value. 5 is AcfNet's (and older MSCVP variants'); the released script uses 50
-# (model/loss=code, or model.loss.focal_gamma=50). With 50 the weight (1 - P_gt)^-50 reaches the cap
+# (model/loss=released, or model.loss.focal_gamma=50). With 50 the weight (1 - P_gt)^-50 reaches the cap
 # below for any target peak above 0.17, so the focal term is ~1e4 x cross-entropy and training from
 # scratch learns to flatten the AUF targets (f -> 0): on the synthetic main job val MAE went from 65 mm
 # at step 150 to 107 mm at step 300 (untrained: 104) while the focal term fell from 2.5e4 to 60. With 5

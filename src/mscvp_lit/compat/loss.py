@@ -9,11 +9,11 @@ from torch import Tensor
 
 from mscvp_lit.compat.keys import check_variant
 from mscvp_lit.losses import (
-    CodeLoss,
     CVPLoss,
-    confidence_loss_code,
+    ReleasedLoss,
+    confidence_loss_released,
     smooth_l1_masked,
-    stereo_focal_loss_code,
+    stereo_focal_loss_released,
     unimodal_target,
 )
 
@@ -33,7 +33,7 @@ def official_loss_terms(
     Args:
         variant: "cvp_mvsnet" or "mscvp_mvsnet".
         outputs: :class:`OfficialModel` outputs; with ``network_output`` the project's ``CVPLoss`` /
-            ``CodeLoss`` recipes compute it, otherwise the official keys alone are used.
+            ``ReleasedLoss`` recipes compute it, otherwise the official keys alone are used.
         depth_gt_levels: list of [B,h,w] ground truth, finest first, 0 = invalid.
     """
     check_variant(variant)
@@ -42,7 +42,7 @@ def official_loss_terms(
         raise ValueError(f"{len(estimates)} depth levels but only {len(depth_gt_levels)} ground-truth levels")
     network_output = outputs.get("network_output")
     if network_output is not None:
-        # the project's released-code recipes (levels coarsest first), fed with the official per-level
+        # the project's released recipes (levels coarsest first), fed with the official per-level
         # ground truth; the terms come back under the official finest-first names
         levels = network_output["levels"]
         gts = [gt.float() for gt in depth_gt_levels[: len(levels)]][::-1]
@@ -51,7 +51,7 @@ def official_loss_terms(
                 levels, [(gt, gt > CVP_VALID_DEPTH) for gt in gts]
             )
         else:
-            recipe = CodeLoss(
+            recipe = ReleasedLoss(
                 level_weights=MSCVP_LEVEL_WEIGHTS[::-1],
                 focal_gamma=MSCVP_FOCAL_GAMMA,
                 lambda_confidence=MSCVP_CONFIDENCE_WEIGHT,
@@ -93,10 +93,10 @@ def _official_terms_from_dict(
                 target = unimodal_target(
                     outputs["depth_index"], gt * mask, outputs["variances"][0].squeeze(1)
                 )
-                focal = stereo_focal_loss_code(
+                focal = stereo_focal_loss_released(
                     outputs["cost_volumn"][0], target, mask, gamma=MSCVP_FOCAL_GAMMA
                 )
-                conf = confidence_loss_code(outputs["confidences"][0])
+                conf = confidence_loss_released(outputs["confidences"][0])
                 terms["level1_focal"] = focal
                 terms["level1_confidence"] = conf
                 term = (focal + sl1 + MSCVP_CONFIDENCE_WEIGHT * conf) * MSCVP_LEVEL_WEIGHTS[i]

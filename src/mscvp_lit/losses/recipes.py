@@ -1,7 +1,7 @@
 """Loss recipes: ``loss_fn(output, depth_gt, mask) -> {"total": ..., "<term>": ...}``.
 
 - ``CVPLoss``:   CVP-MVSNet, smooth L1 at every level, equal weights, valid = gt > 425.
-- ``CodeLoss``:  the released MSCVP-MVSNet training recipe (``train_final.py``), numerics included.
+- ``ReleasedLoss``:  the released MSCVP-MVSNet training recipe (``train_final.py``), numerics included.
 - ``PaperLoss``: the MSCVP-MVSNet paper's loss (eq. 6) in a numerically stable form; the default.
 
 Term names: ``stage{i}_sl1`` at every level, ``stage{i}_focal`` and ``stage{i}_confidence`` at every
@@ -24,10 +24,10 @@ from mscvp_lit.losses.levels import check_level, downsample_gt, has_auf, resolve
 from mscvp_lit.losses.terms import (
     DEFAULT_MAX_FOCAL_WEIGHT,
     confidence_loss,
-    confidence_loss_code,
+    confidence_loss_released,
     smooth_l1_masked,
     stereo_focal_loss,
-    stereo_focal_loss_code,
+    stereo_focal_loss_released,
     unimodal_target,
 )
 from mscvp_lit.types import LevelOutput, NetworkOutput
@@ -164,16 +164,16 @@ class CVPLoss(MVSLoss):
         return {"total": sum(weighted), **terms}  # type: ignore[dict-item]
 
 
-class CodeLoss(MVSLoss):
+class ReleasedLoss(MVSLoss):
     """The released MSCVP-MVSNet training loss (``train_final.py``), numerics included.
 
     ``total = sum_i w_i * L_i`` with ``L_i = SL1_i`` at ordinary levels and, at an AUF level,
     ``L_i = lambda_focal * focal_i + lambda_regression_auf * SL1_i + lambda_confidence * conf_i``:
 
-    - focal: ``stereo_focal_loss_code`` on the level's softmax PROBABILITIES (log_softmax applied
+    - focal: ``stereo_focal_loss_released`` on the level's softmax PROBABILITIES (log_softmax applied
       again, a double softmax), target ``unimodal_target(hypotheses, gt * valid, auf_sigma)``,
       weight ``(1 - p)^-gamma``, mean over ALL pixels with invalid ones zeroed;
-    - conf: ``confidence_loss_code``, ``mean(-logsigmoid(f))`` over all pixels (a double sigmoid);
+    - conf: ``confidence_loss_released``, ``mean(-logsigmoid(f))`` over all pixels (a double sigmoid);
     - SL1: smooth L1 (beta 1) over valid pixels, valid = mask & (gt > min_depth).
 
     Gradients flow through the hypotheses, the target spread and the probabilities, as in the code.
@@ -222,11 +222,11 @@ class CodeLoss(MVSLoss):
             if not has_auf(level, index):
                 weighted.append(sl1 * weights[index])
                 continue
-            hypotheses = _require(level, index, "hypotheses", "CodeLoss")
-            prob = _require(level, index, "prob", "CodeLoss")
+            hypotheses = _require(level, index, "hypotheses", "ReleasedLoss")
+            prob = _require(level, index, "prob", "ReleasedLoss")
             target = unimodal_target(hypotheses, torch.where(valid, gt, 0.0), level["auf_sigma"])  # type: ignore[typeddict-item]
-            focal = stereo_focal_loss_code(prob, target, valid, self.focal_gamma)
-            conf = confidence_loss_code(level["auf_confidence"])  # type: ignore[typeddict-item]
+            focal = stereo_focal_loss_released(prob, target, valid, self.focal_gamma)
+            conf = confidence_loss_released(level["auf_confidence"])  # type: ignore[typeddict-item]
             terms[f"stage{index}_focal"] = focal
             terms[f"stage{index}_confidence"] = conf
             # the released operation order: focal + sl1 * lambda_reg + conf * lambda_conf, then * w_i

@@ -2,7 +2,7 @@
 
 Shapes: ``B`` batch, ``D`` hypotheses, ``h x w`` the level's size. Every function returns a 0-d tensor
 unless stated otherwise. Two families exist where the released MSCVP-MVSNet code differs from a stable
-formulation: ``*_code`` reproduce the released numerics operation by operation (used by ``CodeLoss``
+formulation: ``*_released`` reproduce the released numerics operation by operation (used by ``ReleasedLoss``
 and checked against the official fixtures), the others are the numerically safe versions (``PaperLoss``).
 """
 
@@ -84,7 +84,7 @@ def unimodal_target(hypotheses: Tensor, depth_gt: Tensor, sigma: Tensor) -> Tens
     return torch.softmax(scaled_distance, dim=1)
 
 
-def stereo_focal_loss_code(prob: Tensor, target: Tensor, mask: Tensor, gamma: float) -> Tensor:
+def stereo_focal_loss_released(prob: Tensor, target: Tensor, mask: Tensor, gamma: float) -> Tensor:
     """The released MSCVP-MVSNet stereo focal loss, with its numerics.
 
     Args:
@@ -154,7 +154,7 @@ def stereo_focal_loss(
     return masked_mean(per_pixel, mask)
 
 
-def confidence_loss_code(auf_confidence: Tensor) -> Tensor:
+def confidence_loss_released(auf_confidence: Tensor) -> Tensor:
     """The released confidence loss ``mean(-logsigmoid(f))`` over ALL pixels.
 
     ``auf_confidence`` [B,h,w] (or [B,1,h,w]) is already a sigmoid output, so this is a double

@@ -91,7 +91,7 @@ def collect(paper: PaperTable, jobs: Sequence[JobRecord]) -> CollectedTable:
     """Match jobs to the paper's rows by experiment name.
 
     Overrides shared by every job of the table (``debug=smoke``, ``data.root=...``) are reported once;
-    a row whose jobs differ in other overrides (e.g. ``model/loss=code``) repeats once per variant.
+    a row whose jobs differ in other overrides (e.g. ``model/loss=released``) repeats once per variant.
     """
     metric_columns = tuple(paper.metric_columns) + tuple(
         m for m in EXTRA_METRICS if m not in paper.metric_columns

@@ -22,7 +22,7 @@ class JobRecord:
 
     status: "ok" / "failed" from metrics.json; "missing" when the job dir has no metrics.json
             (the job was killed, is still running, or never reached the end).
-    variant: the job's overrides other than experiment / seed / table (sorted), e.g. ("model/loss=code",).
+    variant: the job's overrides other than experiment / seed / table (sorted), e.g. ("model/loss=released",).
     """
 
     job_dir: Path

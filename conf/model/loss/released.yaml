@@ -2,7 +2,7 @@
 # focal loss, (1 - p)^-50 focal weight (overflows to inf from a random start), double sigmoid in the
 # confidence loss, focal mean over all pixels. Meant for fine-tuning from a pretrained checkpoint and for
 # reproducing the official numbers; use model/loss=paper to train from scratch.
-_target_: mscvp_lit.losses.CodeLoss
+_target_: mscvp_lit.losses.ReleasedLoss
 # coarsest first (train_final.py lists them finest first: 2.0, 1.0, 0.5)
 level_weights: [0.5, 1.0, 2.0]
 focal_gamma: 50.0
