@@ -123,5 +123,5 @@ def test_a_data_setting_that_cannot_work_is_a_config_error() -> None:
         def setup(self, stage: str) -> None:
             raise ValueError("X.train: the scan list is empty")
 
-    with pytest.raises(ConfigError, match="data: X.train: the scan list is empty"):
+    with pytest.raises(ConfigError, match=r"data: X\.train: the scan list is empty"):
         check_run_inputs(NoScans(), SimpleNamespace(), [], train=True, test=False)
