@@ -8,10 +8,10 @@ lambda_sf: 10.0
 lambda_c: 80.0
 # The paper gives no value. 5 is AcfNet's (and older MSCVP variants'); the released script uses 50
 # (model/loss=released, or model.loss.focal_gamma=50). With 50 the weight (1 - P_gt)^-50 reaches the cap
-# below for any target peak above 0.17, so the focal term is ~1e4 x cross-entropy and training from
-# scratch learns to flatten the AUF targets (f -> 0): on the synthetic main job val MAE went from 65 mm
-# at step 150 to 107 mm at step 300 (untrained: 104) while the focal term fell from 2.5e4 to 60. With 5
-# the same run improves steadily (47 mm at step 150, 44 mm at step 300).
+# below for any target peak above 0.17, so the focal term is a fixed ~1e4 x cross-entropy: on the
+# synthetic main job (150 steps, seed 42) test MAE 113.7 mm at 50 against 29.1 at 5 (untrained: 104.3).
+# On the hololens_mini hold-out neither beats the constant-depth oracle in 300 steps (50: 657, 5: 696 at
+# 64x96; oracle 559). Table and commands: experiments/README.md, "Focal gamma".
 focal_gamma: 5.0
 # the focal weight (1 - P_gt)^-gamma is computed in log space and capped here (exact below the cap)
 max_focal_weight: 1.0e4
@@ -20,7 +20,7 @@ min_sigma: 1.0e-3
 # ... and in hypothesis intervals (the pixel's spacing of the AUF level's hypotheses; 0: off). The AUF
 # spread (alpha_c (1 - f) + beta_c, 9..22 at the start) is in depth units on DTU's millimetre scale; on a
 # metres-deep scene the DHS2 band starts 90 mm apart (hololens_mini at 128x192), the target is one-hot,
-# 87 % of pixels hit the weight cap and the focal term is cap x cross-entropy (2.6e4; x lambda_sf =
+# 72 % of pixels hit the weight cap and the focal term is cap x cross-entropy (2.6e4; x lambda_sf =
 # 2.6e5 against a regression of 2.8e3). One interval keeps the target a distribution over the
 # hypotheses the level has: focal term 45 on the same batch (experiments/README.md, "Learning on real
 # hand-held frames").
