@@ -246,6 +246,7 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
         "network": target.description,
         "net_overrides": list(spec.net_overrides),
         "memory_format": "channels_last" if net.execution.channels_last(device) else "contiguous",
+        "batchnorm": target.batchnorm,
         "inference_dtype": spec.dtype,
         "warmup": spec.warmup,
         "unit": "seconds per reference view",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -9,6 +10,7 @@ from torch import Tensor, nn
 
 from bench.compose import build_net, find_feature_extractor
 from mscvp_lit.models.batch_forward import forward_batch
+from mscvp_lit.models.components.unet import batch_statistics
 from mscvp_lit.types import MVSBatch
 
 # mode -> model/net config option: "default" is the paper's final model the app trains by default,
@@ -26,13 +28,19 @@ class ForwardTarget:
     depth: Callable[[MVSBatch, int], Tensor]
     feature: nn.Module | None
     description: str
+    # how its BatchNorm normalises: "batch" (each level's volume; the UNet is not banded) or "running"
+    batchnorm: str = "running"
 
 
 def _pyramid_target(net: nn.Module, description: str) -> ForwardTarget:
-    def depth(batch: MVSBatch, num_levels: int) -> Tensor:
-        return forward_batch(net, batch, num_levels)["depth"]
+    """Runs ``net`` as the test step does: BatchNorm as its ``eval_batchnorm`` says."""
+    batchnorm = getattr(net, "eval_batchnorm", "running")
 
-    return ForwardTarget(net, depth, find_feature_extractor(net), description)
+    def depth(batch: MVSBatch, num_levels: int) -> Tensor:
+        with batch_statistics(net) if batchnorm == "batch" else contextlib.nullcontext():
+            return forward_batch(net, batch, num_levels)["depth"]
+
+    return ForwardTarget(net, depth, find_feature_extractor(net), description, batchnorm)
 
 
 def _official_target(views: int, levels: int, overrides: Sequence[str]) -> ForwardTarget:

@@ -3,8 +3,8 @@
 Trains the model of the composed app config (``data=blendedmvs`` on a hold-out split root, any
 overrides) with plain Adam steps, so that every step's loss terms, gradient norm, the normalised
 entropy of every stage's distribution and the width of every stage's band can be logged, and
-validates every ``--val-every`` steps in evaluation mode (running BatchNorm statistics, as Lightning's
-validation) and with each level's own batch statistics. ``ablate`` evaluates a saved model with the
+validates every ``--val-every`` steps as the app validates (``MVSModule.evaluate``) and with running
+BatchNorm statistics. ``ablate`` evaluates a saved model with the
 true sources, with the sources of another frame (right cameras, wrong images: what is left is the
 network's prior) and with the reference standing in for every source (no parallax).
 
@@ -34,7 +34,6 @@ from torch.utils.data import default_collate
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
 from mscvp_lit.config import config_dir
 from mscvp_lit.depth_metrics import DepthMetrics, PyramidDepthMetrics
-from mscvp_lit.models.components.unet import batch_statistics
 
 THRESHOLDS = (100.0, 250.0, 500.0)
 
@@ -59,17 +58,18 @@ def build(args: argparse.Namespace) -> tuple[Any, Any]:
 
 
 def validate(module: Any, dataset: Any) -> dict[str, float]:
-    running, batch_bn = DepthMetrics(THRESHOLDS), DepthMetrics(THRESHOLDS)
+    """Metrics as the app's validation computes them (``module.evaluate``: the configured BatchNorm
+    mode, batch statistics by default), and ``running_bn_mae`` with running statistics."""
+    evaluated, running = DepthMetrics(THRESHOLDS), DepthMetrics(THRESHOLDS)
     module.eval()
     with torch.no_grad():
         for index in range(len(dataset)):
             batch = default_collate([dataset[index]])
+            evaluated.update(module.evaluate(batch)["depth"], batch["depth"], batch["mask"])
             running.update(module(batch)["depth"], batch["depth"], batch["mask"])
-            with batch_statistics(module.net):
-                batch_bn.update(module(batch)["depth"], batch["depth"], batch["mask"])
     module.train()
-    result = {k: float(v) for k, v in running.compute().items()}
-    result["batch_bn_mae"] = float(batch_bn.compute()["mae"])
+    result = {k: float(v) for k, v in evaluated.compute().items()}
+    result["running_bn_mae"] = float(running.compute()["mae"])
     return result
 
 
@@ -87,6 +87,8 @@ def stage_statistics(levels: list[Any]) -> dict[str, list[float]]:
 def train(args: argparse.Namespace) -> None:
     torch.set_num_threads(args.threads)
     data, module = build(args)
+    if args.init:  # starting weights: a Lightning checkpoint of the same network (as init_from=)
+        module.load_state_dict(torch.load(args.init, map_location="cpu", weights_only=True)["state_dict"])
     optimisation = module.configure_optimizers()
     optimizer = optimisation["optimizer"] if isinstance(optimisation, dict) else optimisation
     scheduler = optimisation["lr_scheduler"]["scheduler"] if isinstance(optimisation, dict) else None
@@ -143,7 +145,7 @@ def ablate(args: argparse.Namespace) -> None:
             for key in ("images", "intrinsics", "extrinsics"):
                 same[key] = batch[key][:, :1].expand_as(batch[key]).clone()
             for name, inputs in (("sources", batch), ("other_sources", wrong), ("no_parallax", same)):
-                output = module(inputs)
+                output = module.evaluate(inputs)
                 levels = [level["depth"] for level in output["levels"]]
                 metrics[name].update(output["depth"], levels, batch["depth"], batch["mask"])
     for metric in metrics.values():
@@ -166,6 +168,7 @@ def main() -> None:
         "--out", default="/tmp/runs/probe.jsonl", help="train: JSON-lines log (+ .pt weights)"
     )
     parser.add_argument("--ckpt", help="ablate: weights saved by train")
+    parser.add_argument("--init", help="train: start from this Lightning checkpoint's weights")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the app config")
     args = parser.parse_args()
     train(args) if args.command == "train" else ablate(args)

@@ -254,3 +254,12 @@ def test_machine_gemm_record_counts_the_matmul_flops() -> None:
     for variant in record["variants"].values():
         assert variant["flops"] == 2 * 64**3 and variant["flops_per_s"] > 0
     assert record["flops_per_s"] == record["variants"]["float32"]["flops_per_s"]
+
+
+def test_forward_record_normalises_as_the_test_step() -> None:
+    """The default model is benchmarked with batch-statistics BatchNorm, as its test step runs;
+    ``model.net.eval_batchnorm=running`` measures the running-statistics path instead."""
+    spec = ForwardSpec(24, 32, views=3, levels=3)
+    assert run_forward(spec, RunOptions(repeat=1))["batchnorm"] == "batch"
+    running = ForwardSpec(24, 32, views=3, levels=3, net_overrides=("model.net.eval_batchnorm=running",))
+    assert run_forward(running, RunOptions(repeat=1))["batchnorm"] == "running"

@@ -101,7 +101,7 @@ def test_default_protocol_trains_three_levels_and_evaluates_five() -> None:
     assert cfg.model.test_num_levels == 5
     assert list(cfg.model.loss.level_weights) == [0.5, 1.0, 2.0]  # omega^1..omega^3
     module = hydra.utils.instantiate(cfg.model)
-    assert module.test_num_levels == 5 and module.test_batchnorm == "running"
+    assert module.test_num_levels == 5 and module.test_batchnorm == "batch"
 
 
 def test_resolution_label_reading_is_one_switch() -> None:

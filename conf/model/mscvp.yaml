@@ -19,7 +19,7 @@ scheduler:
   gamma: 0.5
 # pyramid levels at test time (null: model.net.eval_num_levels, which defaults to num_levels), e.g. 5 at 1600x1184
 test_num_levels: null
-# BatchNorm at test time: running | batch (each level's own statistics, as the released eval.py; null: model.net.eval_batchnorm)
+# BatchNorm at validation and test: batch (each sample's own statistics) | running (null: model.net.eval_batchnorm)
 test_batchnorm: null
 # the top-level flag stop_on_nonfinite_loss (false: skip a batch with a non-finite loss, with a warning)
 stop_on_nonfinite: ${oc.select:stop_on_nonfinite_loss,true}

@@ -8,8 +8,9 @@
 #   code trains 8 on one GPU. data.batch_size is per device.
 # Pyramid levels, loss weights: protocol/levels (default `released`: 3 levels in training, 5 at
 #   1600x1184, omega = (0.5, 1, 2) coarsest first; `protocol/levels=resolution_labels` for 4 / 6).
-# Evaluation: 5 views at 1600x1184; BatchNorm with running statistics (model.test_batchnorm=batch
-#   normalises as the released eval.py does, which never calls model.eval()).
+# Evaluation: 5 views at 1600x1184; BatchNorm with each view's own statistics, as the released eval.py
+#   (which never calls model.eval()) and as training at batch size 1 (model.test_batchnorm=running for
+#   running statistics).
 # Fusion: fusibile's rule (probability 0.8, disparity threshold 0.13, 3 consistent views), as the
 #   released fusion scripts run Gipuma's fusibile.
 defaults:

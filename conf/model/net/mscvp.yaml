@@ -14,6 +14,8 @@ _target_: mscvp_lit.models.network.PyramidMVSNet
 # pyramid levels including the input, during training (test: model.test_num_levels, 3..7)
 num_levels: 3
 # evaluation defaults (model.test_num_levels / model.test_batchnorm override them): null = num_levels;
-# BatchNorm with running statistics ("batch": each level's own statistics, as the released eval.py)
+# BatchNorm with each sample's own statistics at validation and test, as in training at batch size 1
+# and as the released eval.py normalises ("running": running statistics; experiments/README.md,
+# "Evaluation BatchNorm", has the measurements behind this default)
 eval_num_levels: null
-eval_batchnorm: running
+eval_batchnorm: batch

@@ -8,7 +8,6 @@ test-time callback.
 
 from __future__ import annotations
 
-import contextlib
 import time
 import warnings
 from collections.abc import Callable, Mapping
@@ -19,7 +18,7 @@ import torch
 from torch import Tensor, nn
 
 from mscvp_lit.depth_metrics import PyramidDepthMetrics
-from mscvp_lit.models.batch_forward import forward_batch
+from mscvp_lit.models.batch_forward import concatenate_outputs, forward_batch, split_batch
 from mscvp_lit.models.components.unet import BATCHNORM_MODES, batch_statistics
 from mscvp_lit.types import MVSBatch, NetworkOutput, TestStepOutput
 
@@ -57,9 +56,11 @@ class MVSModule(L.LightningModule):
         scheduler: partial LR-scheduler factory taking ``optimizer`` (or None).
         test_num_levels: pyramid levels used by ``test_step`` (None: the network's ``eval_num_levels``,
             which is its training value unless the network config says otherwise).
-        test_batchnorm: "running" (running statistics) or "batch" (each level's whole cost volume supplies
-            the statistics, as the released eval.py scripts normalise) in ``test_step``; None: the
-            network's ``eval_batchnorm`` ("batch" for the ``*_official`` networks, else "running").
+        test_batchnorm: how BatchNorm normalises in ``validation_step`` and ``test_step``: "batch" (each
+            sample's level volumes supply the statistics, as in training at batch size 1 and as the
+            released eval.py scripts normalise; a batch of several samples is run one sample at a time,
+            so that samples never share statistics) or "running" (running statistics); None: the
+            network's ``eval_batchnorm``.
         stop_on_nonfinite: raise on a non-finite loss or gradient; otherwise skip the batch with a warning.
         thresholds: error thresholds of the ``thres<t><unit>`` metrics.
         unit: unit suffix of those metric names ("mm" on DTU).
@@ -119,6 +120,17 @@ class MVSModule(L.LightningModule):
     def forward(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
         return forward_batch(self.net, batch, num_levels)
 
+    def evaluate(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
+        """The network's output at validation and test, with BatchNorm as ``test_batchnorm`` says."""
+        if self.test_batchnorm == "running":
+            return self(batch, num_levels)
+        with batch_statistics(self.net):
+            if batch["images"].shape[0] == 1:
+                return self(batch, num_levels)
+            return concatenate_outputs(
+                [self(sample, num_levels) for sample in split_batch(batch)]  # type: ignore[arg-type]
+            )
+
     # ------------------------------------------------------------------ training
     def training_step(self, batch: MVSBatch, batch_idx: int) -> Tensor | None:
         output = self(batch)
@@ -173,7 +185,7 @@ class MVSModule(L.LightningModule):
 
     # ------------------------------------------------------------------ validation
     def validation_step(self, batch: MVSBatch, batch_idx: int) -> None:
-        output = self(batch)
+        output = self.evaluate(batch)
         batch_size = batch["images"].shape[0]
         if "depth" not in batch:
             return
@@ -195,8 +207,7 @@ class MVSModule(L.LightningModule):
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
         start = time.perf_counter()
-        with batch_statistics(self.net) if self.test_batchnorm == "batch" else contextlib.nullcontext():
-            output = self(batch, num_levels=self.test_num_levels)
+        output = self.evaluate(batch, num_levels=self.test_num_levels)
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
         self.test_seconds += time.perf_counter() - start

@@ -41,8 +41,9 @@ class PyramidMVSNet(nn.Module):
         eval_num_levels: pyramid levels this network is evaluated with unless the caller says otherwise
             (None: ``num_levels``); the released eval.sh scripts use 5.
         eval_batchnorm: how its BatchNorm layers normalise at evaluation unless the caller says otherwise:
-            "running" (running statistics, ``model.eval()``) or "batch" (the statistics of each level's
-            whole cost volume, as the released eval.py scripts, which never call ``model.eval()``).
+            "batch" (the statistics of each level's whole cost volume, as in training at batch size 1
+            and as the released eval.py scripts, which never call ``model.eval()``) or "running"
+            (running statistics, ``model.eval()``).
 
     Geometry (projections, hypotheses, sampling grids), the softmax over hypotheses, the depth
     expectation and the confidence always run in float32 or float64, outside any autocast region.
@@ -59,7 +60,7 @@ class PyramidMVSNet(nn.Module):
         num_levels: int = 3,
         execution: ExecutionSettings | Mapping[str, Any] | None = None,
         eval_num_levels: int | None = None,
-        eval_batchnorm: str = "running",
+        eval_batchnorm: str = "batch",
     ) -> None:
         super().__init__()
         if eval_batchnorm not in BATCHNORM_MODES:
