@@ -170,7 +170,7 @@ def main() -> None:
     parser.add_argument("--ckpt", help="ablate: weights saved by train")
     parser.add_argument("--init", help="train: start from this Lightning checkpoint's weights")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the app config")
-    args = parser.parse_args()
+    args = parser.parse_intermixed_args()
     train(args) if args.command == "train" else ablate(args)
 
 

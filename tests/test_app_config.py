@@ -93,7 +93,7 @@ def test_job_name_and_help() -> None:
 
 def test_schedule_follows_the_data() -> None:
     synthetic = compose_main()
-    assert synthetic.trainer.max_epochs == 1
+    assert synthetic.trainer.max_epochs == 2
     assert synthetic.callbacks.test_export.fusion == "synthetic"
     assert synthetic.callbacks.test_export.fusion_overrides is None
     for data in ("dtu", "blendedmvs", "mvsnet_folder"):

@@ -68,12 +68,6 @@ def test_loggers_write_under_the_run_dir(tmp_path: Path, logger: str) -> None:
     assert not (Path.cwd() / "lightning_logs").exists()
 
 
-@pytest.mark.xfail(
-    reason="known regression, open: at this commit the default main job ends at test MAE 175.7 mm against "
-    "104.3 mm untrained (measured twice); the cause among this session's default changes (AUF paper "
-    "constants, DHS3 robust band, target spread floor) is not yet isolated",
-    strict=False,
-)
 def test_main_job_learns(tmp_path: Path) -> None:
     """The default job (no arguments) must end with a test depth error below half the untrained one."""
     before = tmp_path / "before"
