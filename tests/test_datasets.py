@@ -23,6 +23,7 @@ from mscvp_lit.data import (
     MVSNetFolderDataModule,
     SyntheticDataModule,
     ViewTransform,
+    datamodules,
 )
 from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file
 from mscvp_lit.data.layouts import DTUTrainLayout
@@ -284,7 +285,7 @@ REQUIRED_KEYS = {
 
 
 @pytest.mark.parametrize("name", ["synthetic", "dtu", "blendedmvs", "mvsnet_folder"])
-def test_configs_instantiate(name: str, tmp_path: Path) -> None:
+def test_configs_instantiate(name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF.parent), version_base="1.3"):
         data = compose(f"data/{name}").data  # with the shared keys of data/common/loader.yaml
@@ -307,6 +308,11 @@ def test_configs_instantiate(name: str, tmp_path: Path) -> None:
             changed = OmegaConf.merge(cfg, {"data": {key: value}})
             other = instantiate(changed.data)
             assert other.dtu_gt_root == other.data_dir / "dtu_gt" != dm.dtu_gt_root
+        # a new generator version moves the data and the config's ground-truth path together
+        monkeypatch.setattr(datamodules, "GENERATOR_VERSION", 99)
+        bumped = instantiate(cfg.data)
+        assert bumped.data_dir.name.startswith("g99_")
+        assert bumped.dtu_gt_root == bumped.data_dir / "dtu_gt"
     if name == "dtu":
         assert dm.transforms["train"].resize == (256, 320) and dm.transforms["test"].crop == (1184, 1600)
 

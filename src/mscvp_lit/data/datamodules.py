@@ -320,7 +320,7 @@ def synthetic_folder_name(
 ) -> str:
     """The cache folder name of a synthetic data set: a readable key of every generation parameter.
 
-    ``conf/data/synthetic.yaml`` builds the same name by interpolation for ``dtu_gt_root``.
+    ``conf/data/synthetic.yaml`` calls it for ``dtu_gt_root`` (resolver ``mscvp_synthetic_folder``).
     """
     return f"g{GENERATOR_VERSION}_seed{seed}_{num_train}-{num_val}-{num_test}_{views}v{lights}l_{height}x{width}_{layout}"
 
