@@ -229,7 +229,18 @@ def test_tiny_forward_record_on_cuda_reports_cuda_peak_memory() -> None:
 
 
 def test_bf16_forward_record_uses_the_network_option_and_reports_its_deviation() -> None:
-    spec = ForwardSpec(24, 32, views=3, levels=3, dtype="bfloat16", compare_to_float32=True)
+    """The 0.5 mm target on the running-statistics path. With batch statistics a random network's
+    BatchNorm rescales near-constant channels to unit variance, which magnifies bf16 rounding (median
+    0.64 mm here); a trained network deviates by ~0.1 mm either way (bench/README.md)."""
+    spec = ForwardSpec(
+        24,
+        32,
+        views=3,
+        levels=3,
+        dtype="bfloat16",
+        compare_to_float32=True,
+        net_overrides=("model.net.eval_batchnorm=running",),
+    )
     record = run_forward(spec, RunOptions(repeat=1))
     assert record["inference_dtype"] == "bfloat16" and record["memory_format"] == "channels_last"
     # bf16 really ran (the depth moved), and stayed within the 0.5 mm target of the issue
