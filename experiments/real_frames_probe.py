@@ -87,8 +87,9 @@ def stage_statistics(levels: list[Any]) -> dict[str, list[float]]:
 def train(args: argparse.Namespace) -> None:
     torch.set_num_threads(args.threads)
     data, module = build(args)
-    if args.init:  # starting weights: a Lightning checkpoint of the same network (as init_from=)
-        module.load_state_dict(torch.load(args.init, map_location="cpu", weights_only=True)["state_dict"])
+    if args.init:  # starting weights: a Lightning checkpoint (as init_from=) or a .pt this probe saved
+        state = torch.load(args.init, map_location="cpu", weights_only=True)
+        module.load_state_dict(state.get("state_dict", state))
     optimisation = module.configure_optimizers()
     optimizer = optimisation["optimizer"] if isinstance(optimisation, dict) else optimisation
     scheduler = optimisation["lr_scheduler"]["scheduler"] if isinstance(optimisation, dict) else None
@@ -168,7 +169,10 @@ def main() -> None:
         "--out", default="/tmp/runs/probe.jsonl", help="train: JSON-lines log (+ .pt weights)"
     )
     parser.add_argument("--ckpt", help="ablate: weights saved by train")
-    parser.add_argument("--init", help="train: start from this Lightning checkpoint's weights")
+    parser.add_argument(
+        "--init",
+        help="train: start from these weights (a Lightning checkpoint or a .pt of train), new optimiser",
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the app config")
     args = parser.parse_intermixed_args()
     train(args) if args.command == "train" else ablate(args)
