@@ -2,27 +2,20 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from omegaconf import OmegaConf
 
 SYNTHETIC_FOLDER = "mscvp_synthetic_folder"
 
 
-def _synthetic_folder(
-    num_train: int,
-    num_val: int,
-    num_test: int,
-    views: int,
-    lights: int,
-    height: int,
-    width: int,
-    seed: int,
-    layout: str,
-) -> str:
-    """``${mscvp_synthetic_folder:...}``: the cache folder name of a synthetic data set, from the same
-    function the DataModule uses, so that config paths follow the generator version."""
+def _synthetic_folder(*args: Any) -> str:
+    """``${mscvp_synthetic_folder:...}``: :func:`~mscvp_lit.data.datamodules.synthetic_folder_name` of
+    the same arguments, so that config paths follow the generator version (imported on first use:
+    the package import stays light)."""
     from mscvp_lit.data.datamodules import synthetic_folder_name
 
-    return synthetic_folder_name(num_train, num_val, num_test, views, lights, height, width, seed, layout)
+    return synthetic_folder_name(*args)
 
 
 def register_resolvers() -> None:
