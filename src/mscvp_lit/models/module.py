@@ -185,10 +185,10 @@ class MVSModule(L.LightningModule):
 
     # ------------------------------------------------------------------ validation
     def validation_step(self, batch: MVSBatch, batch_idx: int) -> None:
+        if "depth" not in batch:  # nothing to score: do not run the network for it
+            return
         output = self.evaluate(batch)
         batch_size = batch["images"].shape[0]
-        if "depth" not in batch:
-            return
         terms = self.loss_fn(output, batch["depth"], batch["mask"])
         self.log("val/loss", terms["total"].detach(), batch_size=batch_size, sync_dist=True)
         self.val_metrics.update(
