@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from helpers import REPO, cli_env
 from mscvp_lit.colmap.__main__ import main
+from mscvp_lit.colmap.cameras import PhotoInfo, describe_groups, group_photos
 from mscvp_lit.colmap.scene import (
     SceneError,
     SparseScene,
@@ -29,6 +30,7 @@ from mscvp_lit.colmap.scene import (
 from mscvp_lit.data.dataset import MVSDataset
 from mscvp_lit.data.io import DataFormatError, read_cam_file, read_image_size, read_pair_file, write_image
 from mscvp_lit.data.layouts import MVSNetFolderLayout
+from mscvp_lit.data.transforms import SizeFit
 
 HEIGHT, WIDTH = 48, 64
 
@@ -305,9 +307,12 @@ def test_sparse_model_to_scene(tmp_path: Path, fmt: str, capsys: pytest.CaptureF
         if name.endswith(".jpg"):  # pinhole camera: the photo itself, its K
             assert np.allclose(cam.intrinsic, K) and size == (60, 80)
             assert (out / "images" / f"{k:08d}.jpg").read_bytes() == (images / name).read_bytes()
-        else:  # undistorted by COLMAP to a pinhole camera of its own size
-            assert np.allclose(cam.intrinsic, undistorted.calibration_matrix())
-            assert size == (undistorted.height, undistorted.width)
+        else:  # undistorted by COLMAP to a pinhole camera of its own size, then brought to the common one
+            assert (undistorted.height, undistorted.width) != (60, 80)
+            fit = SizeFit.create(undistorted.height, undistorted.width, (60, 80))
+            assert np.allclose(cam.intrinsic, fit.intrinsics(undistorted.calibration_matrix()))
+            assert size == (60, 80)
+    assert summary["size"] == "80x60"
     assert all(len(src) == 2 for src in read_pair_file(out / "pair.txt").values())
     assert pycolmap.Reconstruction(out / "sparse").num_reg_images() == 4
 
@@ -378,3 +383,66 @@ def test_hololens_poses_agree_with_the_sensor(
     assert registered >= 0.9
     assert median_deg < 2.0
     assert rms_pct < 5.0
+
+
+# --------------------------------------------------------------------------------- camera grouping
+
+
+def info(name: str, size: tuple[int, int], exif: str | None = None, focal: float | None = None) -> PhotoInfo:
+    return PhotoInfo(name, size, exif, focal)
+
+
+def test_auto_groups_by_size_and_exif_camera() -> None:
+    photos = [
+        info("a.jpg", (400, 300)),
+        info("b.jpg", (400, 300)),
+        info("c.jpg", (320, 240)),
+        info("d.jpg", (400, 300), "Make-Phone-4.2-400x300", 480.0),
+        info("e.jpg", (400, 300), "Make-Phone-4.2-400x300", 480.02),  # same focal to 0.1 px
+        info("f.jpg", (400, 300), "Make-Phone-6.0-400x300", 690.0),  # zoomed
+        info("g.jpg", (400, 300)),
+    ]
+    groups = group_photos(photos, "auto")
+    assert [g.names for g in groups] == [
+        ("a.jpg", "b.jpg", "g.jpg"),
+        ("d.jpg", "e.jpg"),
+        ("c.jpg",),
+        ("f.jpg",),
+    ]
+    line = describe_groups(groups, "auto")
+    assert line.startswith("4 cameras for 7 photos (by image size and EXIF camera): 3 at 400x300; ")
+    assert "2 at 400x300 (Make-Phone-4.2-400x300)" in line
+
+
+def test_one_camera_line_and_modes() -> None:
+    photos = [info(f"{k}.jpg", (384, 256)) for k in range(84)]
+    assert (
+        describe_groups(group_photos(photos, "auto"), "auto") == "1 camera for 84 photos (same size, no EXIF)"
+    )
+    assert len(group_photos(photos, "per-image")) == 84
+    assert [len(g.names) for g in group_photos(photos, "single")] == [84]
+    mixed = [*photos[:3], info("small.jpg", (307, 205))]
+    with pytest.raises(SceneError, match=r"several \(384x256: 3, 307x205: 1\).*--camera-mode auto"):
+        group_photos(mixed, "single")
+    with pytest.raises(SceneError, match="choose one of auto, single, per-image"):
+        group_photos(photos, "shared")
+
+
+def test_feature_stage_gives_each_size_its_own_camera(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pycolmap = pytest.importorskip("pycolmap")
+    images = tmp_path / "images"
+    for k in range(4):
+        size = (48, 64) if k % 2 else (60, 80)
+        write_image(images / f"p{k}.jpg", texture(k, *size))
+    args = ["--images", str(images), "--out", str(tmp_path / "s"), "--work", str(tmp_path / "work")]
+    assert main(args) == 2  # random textures do not map; the feature stage has run
+    err = capsys.readouterr().err
+    assert "2 cameras for 4 photos (by image size, no EXIF): 2 at 80x60; 2 at 64x48" in err
+    with pycolmap.Database.open(tmp_path / "work" / "database.db") as db:
+        cameras = {c.camera_id: (c.width, c.height) for c in db.read_all_cameras()}
+        by_name = {im.name: cameras[im.camera_id] for im in db.read_all_images()}
+    assert by_name == {"p0.jpg": (80, 60), "p1.jpg": (64, 48), "p2.jpg": (80, 60), "p3.jpg": (64, 48)}
+    assert main([*args[:3], str(tmp_path / "s2"), "--single-camera"]) == 2
+    assert "--camera-mode single: one camera needs one image size" in capsys.readouterr().err

@@ -5,6 +5,8 @@ then undistorts the registered images to pinhole cameras and writes the ``mvsnet
 (:mod:`mscvp_lit.colmap.scene`) plus ``sparse/``, the COLMAP model it came from. ``--sparse MODEL`` reads
 an existing model instead of reconstructing. Progress goes to stderr, one JSON summary line to stdout.
 
+Photos of one size and EXIF camera share one camera whose intrinsics COLMAP refines (``--camera-mode``,
+:mod:`mscvp_lit.colmap.cameras`); every view is written at one size (:mod:`mscvp_lit.colmap.common_size`).
 Known intrinsics help on small or hard sets: ``--intrinsics fx,fy,cx,cy`` (PINHOLE, or the parameters of
 ``--camera-model`` in COLMAP's order) fixes them for every image. Images that do not register are named
 on stderr and left out. Exit status 2 on bad input or without pycolmap.
@@ -20,6 +22,7 @@ import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from mscvp_lit.colmap.cameras import CAMERA_MODES
 from mscvp_lit.colmap.progress import Progress
 from mscvp_lit.colmap.reconstruct import (
     EXHAUSTIVE_MAX_IMAGES,
@@ -84,7 +87,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="fixed camera parameters, e.g. fx,fy,cx,cy (implies PINHOLE, one camera)",
     )
-    parser.add_argument("--single-camera", action="store_true", help="all images share one camera")
+    parser.add_argument(
+        "--camera-mode",
+        default="auto",
+        choices=CAMERA_MODES,
+        help="auto: one camera per image size and EXIF camera (make, model, focal length); single: one "
+        "camera for all photos; per-image: one camera per photo",
+    )
+    parser.add_argument(
+        "--single-camera",
+        dest="camera_mode",
+        action="store_const",
+        const="single",
+        help="the same as --camera-mode single",
+    )
     parser.add_argument(
         "--init-min-tri-angle",
         type=float,
@@ -127,7 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             matcher=args.matcher,
             camera_model=args.camera_model or ("PINHOLE" if intrinsics else "SIMPLE_RADIAL"),
             intrinsics=intrinsics,
-            single_camera=args.single_camera,
+            camera_mode=args.camera_mode,
             init_min_tri_angle=args.init_min_tri_angle,
             seed=args.seed,
             threads=args.threads,
@@ -140,9 +156,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 progress.stage("reading model")
                 rec = read_model(pycolmap, Path(args.sparse))
                 unregistered = sorted(im.name for im in rec.images.values() if not im.has_pose)
-                progress.done(f"{rec.num_reg_images()} registered images, {rec.num_points3D()} points")
+                grouping = f"{len(rec.cameras)} camera(s) in the model"
+                progress.done(
+                    f"{rec.num_reg_images()} registered images, {rec.num_points3D()} points, {grouping}"
+                )
             else:
-                rec = run_sfm(pycolmap, images, names, work, opts, progress)
+                rec, grouping = run_sfm(pycolmap, images, names, work, opts, progress)
                 posed = {im.name for im in rec.images.values() if im.has_pose}
                 unregistered = [name for name in names if name not in posed]
             total = rec.num_reg_images() + len(unregistered)
@@ -186,6 +205,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "registered": rec.num_reg_images(),
         "images": total,
         "unregistered": unregistered,
+        "cameras": grouping,
+        "size": f"{scene.views[0].size[1]}x{scene.views[0].size[0]}",
     }
     print(json.dumps(summary))
     return 0

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from mscvp_lit.colmap.cameras import CameraGroup, PhotoInfo, describe_groups, group_photos, read_photo_info
+from mscvp_lit.colmap.common_size import common_size, fit_views
 from mscvp_lit.colmap.progress import Progress
 from mscvp_lit.colmap.scene import SceneError, SparseScene, SparseView
 from mscvp_lit.data.io import write_image
@@ -46,13 +48,14 @@ class SfMOptions:
     matcher: exhaustive | sequential (file names in capture order) | auto (exhaustive up to
     EXHAUSTIVE_MAX_IMAGES images, else sequential). camera_model: a COLMAP model name.
     intrinsics: that model's parameters in COLMAP's order (PINHOLE: fx, fy, cx, cy), kept fixed; implies
-    one camera for all images. single_camera: all images share one (refined) camera.
+    one camera for all images. camera_mode: which photos share a (refined) camera,
+    :mod:`mscvp_lit.colmap.cameras` (auto | single | per-image).
     """
 
     matcher: str = "auto"
     camera_model: str = "SIMPLE_RADIAL"
     intrinsics: tuple[float, ...] | None = None
-    single_camera: bool = False
+    camera_mode: str = "auto"
     init_min_tri_angle: float = INIT_MIN_TRI_ANGLE_DEG
     seed: int = 0
     threads: int = -1
@@ -96,10 +99,44 @@ def camera_params_count(pycolmap: ModuleType, model: str) -> int:
     return len(pycolmap.Camera.create_from_model_name(1, model, 1.0, 100, 100).params)
 
 
+def camera_groups(
+    pycolmap: ModuleType, images: Path, names: list[str], opts: SfMOptions, progress: Progress
+) -> tuple[list[CameraGroup], str]:
+    """The camera groups of the photos (:func:`~mscvp_lit.colmap.cameras.group_photos`) and the line that
+    describes them; photos COLMAP cannot decode are named and left out."""
+    photos: list[PhotoInfo] = []
+    unreadable: list[str] = []
+    for k, name in enumerate(names):
+        try:
+            photos.append(read_photo_info(pycolmap, images, name))
+        except SceneError:
+            unreadable.append(name)
+        progress.update(f"reading {k + 1}/{len(names)}")
+    if not photos:
+        raise SceneError(f"{images}: COLMAP could read none of the {len(names)} images")
+    if unreadable:
+        progress.note(f"cannot decode, left out ({len(unreadable)}): {', '.join(unreadable)}")
+    if opts.intrinsics is not None:
+        sizes = sorted({p.size for p in photos})
+        if len(sizes) > 1:
+            raise SceneError(
+                f"--intrinsics: fixed intrinsics are for one image size, the photos have "
+                f"{', '.join(f'{w}x{h}' for w, h in sizes)}; leave --intrinsics out (COLMAP then finds "
+                "one camera per size and device) or pass photos of one size"
+            )
+        groups = group_photos(photos, "single")
+        return groups, f"1 camera for {len(photos)} photos (--intrinsics, fixed)"
+    groups = group_photos(photos, opts.camera_mode)
+    return groups, describe_groups(groups, opts.camera_mode)
+
+
 def run_sfm(
     pycolmap: ModuleType, images: Path, names: list[str], work: Path, opts: SfMOptions, progress: Progress
-) -> Any:
-    """Features, matching and incremental mapping on the CPU; returns the largest pycolmap Reconstruction."""
+) -> tuple[Any, str]:
+    """Features, matching and incremental mapping on the CPU.
+
+    Returns the largest pycolmap Reconstruction and the line describing the camera grouping.
+    """
     num_params = camera_params_count(pycolmap, opts.camera_model)
     if opts.intrinsics is not None and len(opts.intrinsics) != num_params:
         raise SceneError(
@@ -112,27 +149,33 @@ def run_sfm(
     cpu = pycolmap.Device.cpu
 
     progress.stage("features")
+    groups, grouping = camera_groups(pycolmap, images, names, opts, progress)
     reader = pycolmap.ImageReaderOptions()
     reader.camera_model = opts.camera_model
     if opts.intrinsics is not None:
         reader.camera_params = ",".join(repr(float(v)) for v in opts.intrinsics)
-    single = opts.single_camera or opts.intrinsics is not None
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.num_threads = opts.threads
-    pycolmap.extract_features(
-        database,
-        images,
-        image_names=names,
-        camera_mode=pycolmap.CameraMode.SINGLE if single else pycolmap.CameraMode.AUTO,
-        reader_options=reader,
-        extraction_options=extraction,
-        device=cpu,
-    )
+    # one SINGLE-mode pass per group: each pass opens one camera that all of its photos share
+    mode = pycolmap.CameraMode.SINGLE
+    batches = [list(g.names) for g in groups]
+    if opts.camera_mode == "per-image" and opts.intrinsics is None:
+        mode, batches = pycolmap.CameraMode.PER_IMAGE, [[n for g in groups for n in g.names]]
+    for batch in batches:
+        pycolmap.extract_features(
+            database,
+            images,
+            image_names=batch,
+            camera_mode=mode,
+            reader_options=reader,
+            extraction_options=extraction,
+            device=cpu,
+        )
     with pycolmap.Database.open(database) as db:
-        num_images, num_keypoints, num_cameras = db.num_images(), db.num_keypoints(), db.num_cameras()
+        num_images, num_keypoints = db.num_images(), db.num_keypoints()
     if num_images == 0:
         raise SceneError(f"{images}: COLMAP could read none of the {len(names)} images")
-    progress.done(f"{num_images}/{len(names)} images, {num_keypoints} keypoints, {num_cameras} camera(s)")
+    progress.done(f"{num_images}/{len(names)} images, {num_keypoints} keypoints; {grouping}")
 
     matcher = opts.matcher
     if matcher == "auto":
@@ -179,7 +222,7 @@ def run_sfm(
         f"{best.num_reg_images()}/{len(names)} images registered, {best.num_points3D()} points, "
         f"reprojection error {best.compute_mean_reprojection_error():.2f} px{others}"
     )
-    return best
+    return best, grouping
 
 
 def read_model(pycolmap: ModuleType, path: Path) -> Any:
@@ -213,7 +256,8 @@ def _is_identity_undistortion(camera: Any, undistorted: Any) -> bool:
 def to_sparse_scene(
     pycolmap: ModuleType, rec: Any, images: Path, work: Path, max_image_size: int, progress: Progress
 ) -> SparseScene:
-    """Undistort the registered images (COLMAP's undistortion, pinhole K) into ``work/undistorted``.
+    """Undistort the registered images (COLMAP's undistortion, pinhole K) into ``work/undistorted``, then
+    bring them to one size (:mod:`~mscvp_lit.colmap.common_size`, into ``work/common_size``).
 
     Views are sorted by image name. A JPEG whose camera is already a pinhole at full size is used as is.
     """
@@ -266,5 +310,8 @@ def to_sparse_scene(
         )
         progress.update(f"{k + 1}/{len(registered)}")
     sizes = sorted({f"{v.size[1]}x{v.size[0]}" for v in views})
-    progress.done(f"{len(views)} views, pinhole, {', '.join(sizes)}")
+    size = common_size(views)
+    views, note = fit_views(views, size, work / "common_size")
+    where = f"{len(sizes)} undistorted sizes ({', '.join(sizes)}); {note}" if note else sizes[0]
+    progress.done(f"{len(views)} views, pinhole, {where}")
     return SparseScene(views=views, points=points)

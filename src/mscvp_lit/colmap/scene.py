@@ -4,7 +4,10 @@ Pure numpy: a :class:`SparseScene` (pinhole views + the sparse points each view 
 
 * ``images/{k:08d}.jpg``   the view's undistorted image,
 * ``cams/{k:08d}_cam.txt`` world-to-camera 4x4, pinhole K at the written image size, and the depth line
-  ``depth_min depth_interval depth_num depth_max`` (see :func:`depth_ranges`),
+  ``depth_min depth_interval depth_num depth_max`` (see :func:`depth_ranges`). K follows COLMAP's pixel
+  convention: (0, 0) is the top-left corner of the top-left pixel and pixel centres lie at integer + 0.5,
+  so the centre of pixel (column u, row v) is ``(u + 0.5, v + 0.5)``; a resize by (sx, sy) scales
+  (fx, cx) by sx and (fy, cy) by sy exactly, a crop subtracts its top-left offset,
 * ``pair.txt``             up to ``num_sources`` source views per view by :func:`view_selection_scores`,
 * ``source_images.txt``    line k: the input file name view k came from,
 

@@ -5,6 +5,11 @@ lighting condition. Every file a sample needs is checked when the dataset is bui
 
 * ``validate="quick"``: files exist; cameras, pair files and PFM headers parse; image and depth sizes
   (from the PNG/JPEG/PFM headers) agree; K fits the image; the crop fits.
+
+A source view of another size than its reference is first brought to the reference's size
+(:class:`~mscvp_lit.data.transforms.SizeFit`: resized with K scaled per axis, or, where the aspect ratios
+differ, scaled to cover it and centre-cropped), then transformed like the reference. Only a fit that
+would crop away more than half of the source is refused.
 * ``validate="full"``: also decodes every image and depth map (corrupt pixels, NaN / inf / negative
   depth).
 
@@ -52,7 +57,7 @@ from .io import (
     read_pfm_header,
 )
 from .layouts import Layout
-from .transforms import ViewTransform
+from .transforms import SizeFit, ViewTransform
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +65,8 @@ OnBadSample = Literal["error", "skip"]
 Validation = Literal["quick", "full"]
 DepthPolicy = Literal["required", "optional", "none"]
 MAX_WARNINGS = 20
+# a source view of another size is refused when fitting it to its reference would crop away more than this
+MIN_KEPT_FRACTION = 0.5
 
 
 class BadSampleWarning(UserWarning):
@@ -353,10 +360,21 @@ class MVSDataset(Dataset):
                     path, str(err), hint=f"make {split}_crop fit the image (or {split}_crop=null)"
                 )
         ref_path = self.layout.image_file(sample.scan, sample.view_ids[0], sample.light)
-        if len(set(sizes)) > 1:
-            return DataFormatError(
-                ref_path, f"views {list(sample.view_ids)} have different image sizes {sizes}"
-            )
+        for view, size in zip(sample.view_ids[1:], sizes[1:], strict=True):
+            if size == sizes[0]:
+                continue
+            fit = SizeFit.create(*size, sizes[0])
+            if fit.kept_fraction < MIN_KEPT_FRACTION:
+                path = self.layout.image_file(sample.scan, view, sample.light)
+                return DataFormatError(
+                    path,
+                    f"source view {view} is {size[1]}x{size[0]}, its reference view {sample.view_ids[0]} "
+                    f"({ref_path.name}) {sizes[0][1]}x{sizes[0][0]}: brought to the reference's size it "
+                    f"would keep only {100 * fit.kept_fraction:.0f} % of its image (the aspect ratios differ)",
+                    hint="write the scene's views in one orientation and aspect ratio (python -m "
+                    "mscvp_lit.colmap writes one size per scene), or set data.on_bad_sample=skip to leave "
+                    "out the samples that mix them",
+                )
         if self._has_depth:
             depth_path = self.layout.depth_file(sample.scan, sample.view_ids[0])
             assert depth_path is not None
@@ -450,6 +468,7 @@ class MVSDataset(Dataset):
     def _load(self, index: int) -> dict[str, Any]:
         sample = self.samples[index]
         images, intrinsics, extrinsics = [], [], []
+        ref_size: tuple[int, int] | None = None
         for view in sample.view_ids:
             path = self.layout.image_file(sample.scan, view, sample.light)
             image = read_image(path)
@@ -459,7 +478,13 @@ class MVSDataset(Dataset):
                     path, f"image is {image.shape[1]}x{image.shape[0]}, expected {expected[1]}x{expected[0]}"
                 )
             camera = self._cameras[self.layout.camera_file(sample.scan, view)]
-            intrinsics.append(self.transform.intrinsics(camera.intrinsic, *image.shape[:2]))
+            intrinsic = camera.intrinsic
+            if ref_size is None:
+                ref_size = expected
+            elif expected != ref_size:  # a source view of another size: to the reference's size first
+                fit = SizeFit.create(*expected, ref_size)
+                image, intrinsic = fit.image(image), fit.intrinsics(intrinsic)
+            intrinsics.append(self.transform.intrinsics(intrinsic, *image.shape[:2]))
             images.append(self.transform.image(image))
             extrinsics.append(camera.extrinsic)
         ref_camera = self._cameras[self.layout.camera_file(sample.scan, sample.view_ids[0])]

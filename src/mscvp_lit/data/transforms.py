@@ -107,3 +107,60 @@ class ViewTransform:
     def depth(self, depth: np.ndarray) -> np.ndarray:
         """[H, W] -> [H', W'] by nearest neighbour (centre-aligned)."""
         return self._apply(depth, cv2.INTER_NEAREST_EXACT)
+
+
+# a source view whose aspect ratio is within this of the target's is resized to it directly (K scaled per
+# axis); otherwise it is scaled uniformly to cover the target and centre-cropped
+ASPECT_TOLERANCE = 0.02
+
+
+@dataclass(frozen=True)
+class SizeFit:
+    """How a (height, width) view is brought to ``size``: resize to ``resized`` (H, W), then crop at
+    ``origin`` (y0, x0). Under the corner convention (pixel centres at i + 0.5) K changes exactly:
+    ``K' = diag(sx, sy, 1) K`` with ``sx = W'/W, sy = H'/H``, then ``(cx, cy) -= (x0, y0)``."""
+
+    source: tuple[int, int]
+    resized: tuple[int, int]
+    origin: tuple[int, int]
+    size: tuple[int, int]
+
+    @classmethod
+    def create(cls, height: int, width: int, size: tuple[int, int]) -> SizeFit:
+        """The resize (+ centre crop when the aspect ratios differ) taking (height, width) to ``size``."""
+        target_h, target_w = size
+        if abs((width / height) / (target_w / target_h) - 1) <= ASPECT_TOLERANCE:
+            return cls((height, width), (target_h, target_w), (0, 0), (target_h, target_w))
+        scale = max(target_h / height, target_w / width)
+        resized = (max(target_h, round(scale * height)), max(target_w, round(scale * width)))
+        origin = ((resized[0] - target_h) // 2, (resized[1] - target_w) // 2)
+        return cls((height, width), resized, origin, (target_h, target_w))
+
+    @property
+    def kept_fraction(self) -> float:
+        """Fraction of the source's area that survives the crop."""
+        return (self.size[0] * self.size[1]) / (self.resized[0] * self.resized[1])
+
+    def intrinsics(self, intrinsic: np.ndarray) -> np.ndarray:
+        """K [3, 3] of the source -> K at ``size``."""
+        k = np.array(intrinsic, dtype=np.float64, copy=True)
+        k[0] *= self.resized[1] / self.source[1]
+        k[1] *= self.resized[0] / self.source[0]
+        k[0, 2] -= self.origin[1]
+        k[1, 2] -= self.origin[0]
+        return k
+
+    def image(self, image: np.ndarray) -> np.ndarray:
+        """[H, W, C] -> [size, C]: bilinear, or area resampling when shrinking by more than 2 (against
+        aliasing). Both are centre-aligned; bilinear reproduces a linear ramp exactly, cv2's area
+        resampling at a non-integer factor is off by up to ~0.1 px."""
+        if image.shape[:2] != self.source:
+            raise ValueError(
+                f"image is {image.shape[1]}x{image.shape[0]}, expected {self.source[1]}x{self.source[0]}"
+            )
+        if self.resized != self.source:
+            shrink = min(self.source[0] / self.resized[0], self.source[1] / self.resized[1])
+            interpolation = cv2.INTER_AREA if shrink > 2 else cv2.INTER_LINEAR
+            image = cv2.resize(image, (self.resized[1], self.resized[0]), interpolation=interpolation)
+        y0, x0 = self.origin
+        return np.ascontiguousarray(image[y0 : y0 + self.size[0], x0 : x0 + self.size[1]])
