@@ -290,7 +290,16 @@ def test_sparse_model_to_scene(tmp_path: Path, fmt: str, capsys: pytest.CaptureF
         model = binary
     out = tmp_path / "scene"
     assert (
-        main(["--images", str(images), "--sparse", str(model), "--out", str(out), "--num-sources", "2"]) == 0
+        main(
+            [
+                *("--images", str(images), "--sparse", str(model), "--out", str(out)),
+                "--num-sources",
+                "2",
+                "--min-views",
+                "4",
+            ]
+        )
+        == 0
     )
     summary = json.loads(capsys.readouterr().out)
     assert summary["views"] == 4 and summary["unregistered"] == []
@@ -328,6 +337,8 @@ def test_sparse_folder_without_a_model_is_named(tmp_path: Path, capsys: pytest.C
         str(tmp_path / "model"),
         "--out",
         str(tmp_path / "s"),
+        "--min-views",
+        "3",
     ]
     assert main(args) == 2
     err = capsys.readouterr().err
@@ -436,7 +447,16 @@ def test_feature_stage_gives_each_size_its_own_camera(
     for k in range(4):
         size = (48, 64) if k % 2 else (60, 80)
         write_image(images / f"p{k}.jpg", texture(k, *size))
-    args = ["--images", str(images), "--out", str(tmp_path / "s"), "--work", str(tmp_path / "work")]
+    args = [
+        "--images",
+        str(images),
+        "--out",
+        str(tmp_path / "s"),
+        "--work",
+        str(tmp_path / "work"),
+        "--min-views",
+        "4",
+    ]
     assert main(args) == 2  # random textures do not map; the feature stage has run
     err = capsys.readouterr().err
     assert "2 cameras for 4 photos (by image size, no EXIF): 2 at 80x60; 2 at 64x48" in err
@@ -444,5 +464,5 @@ def test_feature_stage_gives_each_size_its_own_camera(
         cameras = {c.camera_id: (c.width, c.height) for c in db.read_all_cameras()}
         by_name = {im.name: cameras[im.camera_id] for im in db.read_all_images()}
     assert by_name == {"p0.jpg": (80, 60), "p1.jpg": (64, 48), "p2.jpg": (80, 60), "p3.jpg": (64, 48)}
-    assert main([*args[:3], str(tmp_path / "s2"), "--single-camera"]) == 2
+    assert main([*args[:3], str(tmp_path / "s2"), "--single-camera", "--min-views", "4"]) == 2
     assert "--camera-mode single: one camera needs one image size" in capsys.readouterr().err

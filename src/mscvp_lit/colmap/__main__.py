@@ -21,6 +21,7 @@ import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from mscvp_lit.colmap.cameras import CAMERA_MODES
 from mscvp_lit.colmap.progress import Progress
@@ -120,7 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--depth-planes", type=int, default=DTU_NUM_DEPTH_PLANES, help="depth_num in cam files"
     )
-    parser.add_argument("--min-views", type=int, default=3, help="fewest registered views to write a scene")
+    parser.add_argument(
+        "--min-views",
+        type=int,
+        default=MIN_VIEWS,
+        help="fewest registered views to write a scene (default: data.test_views of the app, 5)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=-1, help="-1: all cores")
     parser.add_argument("--work", default=None, help="keep COLMAP's database and models here")
@@ -129,76 +135,93 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+MIN_VIEWS = 5
+STAGES_FROM_PHOTOS = 5
+
+
+def too_few_advice(min_views: int) -> str:
+    """What to do when a scene has fewer than ``min_views`` views."""
+    return (
+        f"A scene needs at least {min_views} registered views: the depth of each view is estimated "
+        f"against {min_views - 1} others (data.test_views={min_views}). Take more photos: 20 or more of "
+        "the object or place, each overlapping its neighbours by about two thirds, from positions a small "
+        "step apart (not by turning on the spot); or, for a few photos that do register, pass --min-views 3 "
+        "and run the app with data.test_views=3"
+    )
+
+
+STAGES_FROM_MODEL = 3
+
+
+def build_scene(args: argparse.Namespace, progress: Progress) -> dict[str, Any]:
+    """Photos (or ``--sparse``) -> scene folder ``args.out``, in ``STAGES_FROM_PHOTOS`` (or
+    ``STAGES_FROM_MODEL``) progress stages; returns the summary.
+
+    Raises :class:`SceneError` (bad input, too few registered views), :class:`MissingDependency`, OSError.
+    """
     images, out = Path(args.images), Path(args.out)
-    progress = Progress(3 if args.sparse else 5, quiet=args.quiet)
-    try:
-        check_output_dir(out, args.overwrite)
-        names = list_images(images)
-        intrinsics = parse_intrinsics(args.intrinsics)
-        if args.num_sources < 1 or args.min_views < 2:
-            raise SceneError("--num-sources must be >= 1 and --min-views >= 2")
-        opts = SfMOptions(
-            matcher=args.matcher,
-            camera_model=args.camera_model or ("PINHOLE" if intrinsics else "SIMPLE_RADIAL"),
-            intrinsics=intrinsics,
-            camera_mode=args.camera_mode,
-            init_min_tri_angle=args.init_min_tri_angle,
-            seed=args.seed,
-            threads=args.threads,
-            max_image_size=args.max_image_size,
-        )
-        pycolmap = load_pycolmap()
-        pycolmap.logging.minloglevel = 0 if args.verbose else 2
-        with work_dir(args.work) as work:
-            if args.sparse:
-                progress.stage("reading model")
-                rec = read_model(pycolmap, Path(args.sparse))
-                unregistered = sorted(im.name for im in rec.images.values() if not im.has_pose)
-                grouping = f"{len(rec.cameras)} camera(s) in the model"
-                progress.done(
-                    f"{rec.num_reg_images()} registered images, {rec.num_points3D()} points, {grouping}"
-                )
-            else:
-                rec, grouping = run_sfm(pycolmap, images, names, work, opts, progress)
-                posed = {im.name for im in rec.images.values() if im.has_pose}
-                unregistered = [name for name in names if name not in posed]
-            total = rec.num_reg_images() + len(unregistered)
-            if rec.num_reg_images() < args.min_views:
-                raise SceneError(
-                    f"{args.sparse or images}: only {rec.num_reg_images()} of {total} images registered, "
-                    f"{args.min_views} needed"
-                )
-            scene = to_sparse_scene(pycolmap, rec, images, work, args.max_image_size, progress)
-            progress.stage("writing scene")
-
-            def add_model(tmp: Path) -> None:
-                (tmp / "sparse").mkdir()
-                rec.write_binary(tmp / "sparse")
-
-            pairs = write_scene(
-                scene,
-                out,
-                overwrite=args.overwrite,
-                num_sources=args.num_sources,
-                depth_planes=args.depth_planes,
-                percentiles=tuple(args.depth_percentiles),
-                margin=args.depth_margin,
-                extra=add_model,
-                progress=lambda done, count: progress.update(f"{done}/{count} views"),
+    check_output_dir(out, args.overwrite)
+    names = list_images(images)
+    intrinsics = parse_intrinsics(args.intrinsics)
+    if args.num_sources < 1 or args.min_views < 2:
+        raise SceneError("--num-sources must be >= 1 and --min-views >= 2")
+    pycolmap = load_pycolmap()
+    if len(names) < args.min_views:
+        raise SceneError(f"{images}: {len(names)} photos are too few. {too_few_advice(args.min_views)}")
+    opts = SfMOptions(
+        matcher=args.matcher,
+        camera_model=args.camera_model or ("PINHOLE" if intrinsics else "SIMPLE_RADIAL"),
+        intrinsics=intrinsics,
+        camera_mode=args.camera_mode,
+        init_min_tri_angle=args.init_min_tri_angle,
+        seed=args.seed,
+        threads=args.threads,
+        max_image_size=args.max_image_size,
+    )
+    pycolmap.logging.minloglevel = 0 if args.verbose else 2
+    with work_dir(args.work) as work:
+        if args.sparse:
+            progress.stage("reading model")
+            rec = read_model(pycolmap, Path(args.sparse))
+            unregistered = sorted(im.name for im in rec.images.values() if not im.has_pose)
+            grouping = f"{len(rec.cameras)} camera(s) in the model"
+            progress.done(
+                f"{rec.num_reg_images()} registered images, {rec.num_points3D()} points, {grouping}"
             )
-            fewest = min(len(sources) for sources in pairs.values())
-            progress.done(f"{len(scene.views)} views -> {out} (fewest sources of a view: {fewest})")
-    except MissingDependency as err:
-        print(err, file=sys.stderr)
-        return 2
-    except (SceneError, OSError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+        else:
+            rec, grouping = run_sfm(pycolmap, images, names, work, opts, progress)
+            posed = {im.name for im in rec.images.values() if im.has_pose}
+            unregistered = [name for name in names if name not in posed]
+        total = rec.num_reg_images() + len(unregistered)
+        if rec.num_reg_images() < args.min_views:
+            raise SceneError(
+                f"{args.sparse or images}: only {rec.num_reg_images()} of {total} images registered. "
+                + too_few_advice(args.min_views)
+            )
+        scene = to_sparse_scene(pycolmap, rec, images, work, args.max_image_size, progress)
+        progress.stage("writing scene")
+
+        def add_model(tmp: Path) -> None:
+            (tmp / "sparse").mkdir()
+            rec.write_binary(tmp / "sparse")
+
+        pairs = write_scene(
+            scene,
+            out,
+            overwrite=args.overwrite,
+            num_sources=args.num_sources,
+            depth_planes=args.depth_planes,
+            percentiles=tuple(args.depth_percentiles),
+            margin=args.depth_margin,
+            extra=add_model,
+            progress=lambda done, count: progress.update(f"{done}/{count} views"),
+        )
+        fewest = min(len(sources) for sources in pairs.values())
+        progress.done(f"{len(scene.views)} views -> {out} (fewest sources of a view: {fewest})")
     if unregistered:
         progress.note(f"not registered, left out ({len(unregistered)}): {', '.join(unregistered)}")
-    summary = {
+    height, width = scene.views[0].size
+    return {
         "scene": str(out),
         "views": len(scene.views),
         "points": len(scene.points),
@@ -206,8 +229,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         "images": total,
         "unregistered": unregistered,
         "cameras": grouping,
-        "size": f"{scene.views[0].size[1]}x{scene.views[0].size[0]}",
+        "size": f"{width}x{height}",
     }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    stages = STAGES_FROM_MODEL if args.sparse else STAGES_FROM_PHOTOS
+    try:
+        summary = build_scene(args, Progress(stages, quiet=args.quiet))
+    except MissingDependency as err:
+        print(err, file=sys.stderr)
+        return 2
+    except (SceneError, OSError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     print(json.dumps(summary))
     return 0
 
