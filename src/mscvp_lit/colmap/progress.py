@@ -14,12 +14,15 @@ from typing import TextIO
 class Progress:
     """Prints numbered stages; ``update`` redraws the current one, ``done`` closes it with a summary."""
 
-    def __init__(self, total_stages: int, stream: TextIO | None = None, quiet: bool = False) -> None:
+    def __init__(
+        self, total_stages: int, stream: TextIO | None = None, quiet: bool = False, done_stages: int = 0
+    ) -> None:
+        """``done_stages``: stages another display already showed (numbering continues after them)."""
         self.total = total_stages
         self.stream = stream if stream is not None else sys.stderr
         self.quiet = quiet
         self.live = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._index = 0
+        self._index = done_stages
         self._title = ""
         self._start = time.perf_counter()
 

@@ -1,0 +1,202 @@
+"""Photos -> point cloud in one command: ``python -m mscvp_lit.reconstruct --images DIR --out OUT``.
+
+Runs the COLMAP bridge (:mod:`mscvp_lit.colmap`) into ``OUT/scene``, then the app's own test path on it
+(``data=mvsnet_folder train=false ckpt_path=...``, composed from ``conf/`` like ``python -m mscvp_lit``)
+into ``OUT/run``: a depth map per view and the fused ``OUT/run/points/scene.ply``. One progress display
+on stderr; the last lines name the scene, the depth maps and the cloud. Anything after ``--`` is passed
+to the app as Hydra overrides (``-- model/net=mscvp_official`` for converted official weights).
+
+Without ``--ckpt`` the packaged checkpoint ``mscvp_lit/weights/real_frames.ckpt`` is used where the
+installation has one. Exit status 2 on bad input, without pycolmap or without a checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import shlex
+import shutil
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+
+from mscvp_lit.colmap.__main__ import STAGES_FROM_MODEL, STAGES_FROM_PHOTOS, build_scene
+from mscvp_lit.colmap.__main__ import build_parser as colmap_parser
+from mscvp_lit.colmap.progress import Progress
+from mscvp_lit.colmap.reconstruct import MissingDependency
+from mscvp_lit.colmap.scene import SceneError, check_output_dir
+
+PACKAGED_CKPT = Path(__file__).resolve().parent / "weights" / "real_frames.ckpt"
+SCAN = "scene"
+NO_CHECKPOINT = (
+    "no checkpoint: this installation ships no trained weights ({packaged} is absent). Pass one with "
+    "--ckpt PATH: a Lightning checkpoint of this network (e.g. RUN/checkpoints/last.ckpt of a training "
+    "with python -m mscvp_lit). Converted official DTU weights (python -m mscvp_lit.compat convert ...; "
+    "then add -- model/net=mscvp_official) are better than anything trained on the built-in scenes, "
+    "where you have them"
+)
+
+
+class ViewProgress(L.Callback):
+    """Redraws one progress stage ("depth maps and fusion: 12/71 views") while the app tests the scene."""
+
+    def __init__(self, index: int, total: int) -> None:
+        super().__init__()
+        self.progress = Progress(total, done_stages=index - 1)
+
+    def on_test_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self.progress.stage("depth maps and fusion")
+
+    def on_test_batch_end(
+        self,
+        trainer: L.Trainer,
+        pl_module: L.LightningModule,
+        outputs: Any,
+        batch: Any,
+        batch_idx: int,
+        dataloader_idx: int = 0,
+    ) -> None:
+        total = trainer.num_test_batches[0] if trainer.num_test_batches else "?"
+        self.progress.update(f"{batch_idx + 1}/{total} views")
+
+    def on_test_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        total = trainer.num_test_batches[0] if trainer.num_test_batches else 0
+        self.progress.done(f"{total} depth maps, fused")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m mscvp_lit.reconstruct",
+        description=__doc__.split("\n")[0],
+        epilog="Hydra overrides for the app go after --, e.g. -- model/net=mscvp_official",
+    )
+    parser.add_argument("--images", required=True, help="folder of photos (searched recursively)")
+    parser.add_argument("--out", required=True, help="output folder (must be absent or empty): scene/, run/")
+    parser.add_argument("--ckpt", default=None, help=f"checkpoint (default: {PACKAGED_CKPT} where present)")
+    parser.add_argument("--overwrite", action="store_true", help="replace a non-empty --out")
+    parser.add_argument(
+        "--colmap",
+        default="",
+        help='more options of python -m mscvp_lit.colmap, e.g. --colmap="--matcher sequential"',
+    )
+    return parser
+
+
+def app_overrides(scene: Path, run_dir: Path, ckpt: Path, stage: int, total: int) -> list[str]:
+    """The app's test path on ``scene``: data=mvsnet_folder train=false ckpt_path, outputs in ``run_dir``."""
+    return [
+        "data=mvsnet_folder",
+        f"data.root={scene}",
+        "train=false",
+        f"ckpt_path={ckpt}",
+        f"paths.output_dir={run_dir}",
+        "logger=none",
+        "++trainer.enable_progress_bar=false",
+        "~callbacks.progress",
+        "callbacks.test_export.evaluator=none",
+        f"+callbacks.view_progress._target_={ViewProgress.__module__}.{ViewProgress.__qualname__}",
+        f"+callbacks.view_progress.index={stage}",
+        f"+callbacks.view_progress.total={total}",
+    ]
+
+
+def run_app(overrides: list[str]) -> dict[str, Any]:
+    """Compose ``conf/main.yaml`` with ``overrides`` and run it like ``python -m mscvp_lit`` does."""
+    from hydra import compose, initialize_config_dir
+
+    from mscvp_lit.cli import _quiet_libraries, run
+    from mscvp_lit.config import config_dir
+
+    _quiet_libraries()
+    for module in ("lightning", "torch.utils.data"):  # set-up notes of the libraries, not about the photos
+        warnings.filterwarnings("ignore", category=UserWarning, module=module)
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3", job_name="reconstruct"):
+        cfg = compose("main", overrides=overrides)
+    with contextlib.redirect_stdout(io.StringIO()):  # the app's summary table: the paths below say it
+        return run(cfg)
+
+
+def ply_vertex_count(path: Path) -> int:
+    """The ``element vertex N`` of a PLY header."""
+    with open(path, "rb") as handle:
+        for raw in handle:
+            line = raw.decode("ascii", "replace").strip()
+            if line.startswith("element vertex"):
+                return int(line.split()[2])
+            if line == "end_header":
+                break
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    extra: list[str] = []
+    if "--" in argv:
+        cut = argv.index("--")
+        argv, extra = argv[:cut], argv[cut + 1 :]
+    args = build_parser().parse_args(argv)
+    out = Path(args.out)
+    ckpt = Path(args.ckpt) if args.ckpt else PACKAGED_CKPT
+    try:
+        if not ckpt.is_file():
+            if args.ckpt:
+                raise SceneError(f"--ckpt {ckpt}: no such file")
+            raise SceneError(NO_CHECKPOINT.format(packaged=PACKAGED_CKPT))
+        check_output_dir(out, args.overwrite)
+        scene_args = colmap_parser().parse_args(
+            ["--images", args.images, "--out", str(out / SCAN), "--overwrite", *shlex.split(args.colmap)]
+        )
+        stages = (STAGES_FROM_MODEL if scene_args.sparse else STAGES_FROM_PHOTOS) + 1
+        summary = build_scene(scene_args, Progress(stages))
+    except MissingDependency as err:
+        print(err, file=sys.stderr)
+        return 2
+    except (SceneError, OSError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from mscvp_lit.checkpoints import CheckpointError
+    from mscvp_lit.cli import describe_compose_error, user_message
+    from mscvp_lit.config import ConfigError
+    from mscvp_lit.data.io import DataFormatError
+
+    run_dir = out / "run"
+    if run_dir.exists():  # a previous run's outputs (--overwrite)
+        shutil.rmtree(run_dir)
+    try:
+        payload = run_app([*app_overrides(out / SCAN, run_dir, ckpt, stages, stages), *extra])
+    except (ConfigError, DataFormatError, CheckpointError) as err:
+        print(user_message(err), file=sys.stderr)
+        return 2
+    except (HydraException, OmegaConfBaseException) as err:  # an override after -- that does not compose
+        print(f"error: {describe_compose_error(err)}", file=sys.stderr)
+        return 2
+    ply = run_dir / "points" / f"{SCAN}.ply"
+    points = ply_vertex_count(ply) if ply.is_file() else 0
+    print(f"scene:      {out / SCAN}  ({summary['views']} views at {summary['size']}; {summary['cameras']})")
+    print(f"depth maps: {run_dir / 'depth' / SCAN}/*.pfm")
+    print(f"points:     {ply}  ({points} points)")
+    if points == 0:
+        print(
+            "warning: the fused cloud is empty: no pixel's depth agreed across enough views. Likely "
+            "causes: a checkpoint not trained for photos like these (try converted official DTU "
+            "weights), or depth ranges that miss the scene (see the depth-range figures under "
+            f"{run_dir}); looser fusion: -- callbacks.test_export.fusion=mvsnet",
+            file=sys.stderr,
+        )
+    summary.update(run=str(run_dir), points_file=str(ply), fused_points=points, status=payload["status"])
+    (out / "reconstruct.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
