@@ -110,21 +110,24 @@ def test_select_sources_best_first_positive_only_capped() -> None:
 # ---------------------------------------------------------------------------------------- depth range
 
 
-def test_depth_range_from_the_points_a_view_sees_with_margin() -> None:
+def test_depth_range_from_the_points_in_the_frustum_with_margins() -> None:
     depths = np.arange(1.0, 101.0)
     points = np.stack([np.zeros(100), np.zeros(100), depths], axis=1)
-    view = SparseView("a", Path("x"), intrinsic(), np.eye(4), (HEIGHT, WIDTH), np.arange(100))
+    # the view matched only the far half: the near points in its frustum count too
+    view = SparseView("a", Path("x"), intrinsic(), np.eye(4), (HEIGHT, WIDTH), np.arange(50, 100))
     ((near, far),) = depth_ranges(SparseScene([view], points))
     low, high = np.percentile(depths, [1, 99])
-    assert (near, far) == pytest.approx((0.75 * low, 1.25 * high))
-    ((near, far),) = depth_ranges(SparseScene([view], points), percentiles=(10, 90), margin=0.1)
-    assert (near, far) == pytest.approx((0.9 * np.percentile(depths, 10), 1.1 * np.percentile(depths, 90)))
+    assert (near, far) == pytest.approx((0.5 * low, 1.25 * high))
+    ((near, far),) = depth_ranges(SparseScene([view], points), percentiles=(10, 90), margin=(0.1, 0.2))
+    assert (near, far) == pytest.approx((0.9 * np.percentile(depths, 10), 1.2 * np.percentile(depths, 90)))
+    with pytest.raises(SceneError, match="near in"):
+        depth_ranges(SparseScene([view], points), margin=(1.0, 0.2))
 
 
-def test_depth_range_falls_back_to_points_inside_the_image_then_fails() -> None:
+def test_depth_range_ignores_points_behind_or_outside_then_fails() -> None:
     points = np.array([[0.0, 0, 2], [0, 0, 4], [0, 0, -3], [500, 0, 1]])  # behind / outside are ignored
     few = SparseView("few", Path("x"), intrinsic(), np.eye(4), (HEIGHT, WIDTH), np.array([], dtype=np.int64))
-    ((near, far),) = depth_ranges(SparseScene([few], points), percentiles=(0, 100), margin=0.0)
+    ((near, far),) = depth_ranges(SparseScene([few], points), percentiles=(0, 100), margin=(0.0, 0.0))
     assert (near, far) == pytest.approx((2.0, 4.0))
     away = np.eye(4)
     away[:3, :3] = Rotation.from_euler("y", 180, degrees=True).as_matrix()

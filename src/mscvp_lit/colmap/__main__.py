@@ -116,7 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--depth-percentiles", type=float, nargs=2, default=DEPTH_PERCENTILES, metavar=("LOW", "HIGH")
     )
     parser.add_argument(
-        "--depth-margin", type=float, default=DEPTH_MARGIN, help="range = [(1-m) low, (1+m) high]"
+        "--depth-margin",
+        type=float,
+        nargs=2,
+        default=DEPTH_MARGIN,
+        metavar=("NEAR", "FAR"),
+        help="range = [(1 - NEAR) low, (1 + FAR) high] of the depths of the points in a view's frustum",
     )
     parser.add_argument(
         "--depth-planes", type=int, default=DTU_NUM_DEPTH_PLANES, help="depth_num in cam files"
@@ -212,7 +217,7 @@ def build_scene(args: argparse.Namespace, progress: Progress) -> dict[str, Any]:
             num_sources=args.num_sources,
             depth_planes=args.depth_planes,
             percentiles=tuple(args.depth_percentiles),
-            margin=args.depth_margin,
+            margin=tuple(args.depth_margin),
             extra=add_model,
             progress=lambda done, count: progress.update(f"{done}/{count} views"),
         )

@@ -43,8 +43,7 @@ SIGMA1_DEG = 1.0
 SIGMA2_DEG = 10.0
 NUM_SOURCES = 10
 DEPTH_PERCENTILES = (1.0, 99.0)
-DEPTH_MARGIN = 0.25
-MIN_DEPTH_POINTS = 10
+DEPTH_MARGIN = (0.5, 0.25)
 
 
 class SceneError(ValueError):
@@ -140,29 +139,29 @@ def _depths_in_view(view: SparseView, points: np.ndarray, inside: bool) -> np.nd
 def depth_ranges(
     scene: SparseScene,
     percentiles: tuple[float, float] = DEPTH_PERCENTILES,
-    margin: float = DEPTH_MARGIN,
-    min_points: int = MIN_DEPTH_POINTS,
+    margin: tuple[float, float] = DEPTH_MARGIN,
 ) -> list[tuple[float, float]]:
-    """Per view (depth_min, depth_max) from the depths of the sparse points that view sees.
+    """Per view (depth_min, depth_max) from the depths of the sparse points in the view's frustum.
 
-    depth_min = (1 - margin) * the low percentile, depth_max = (1 + margin) * the high percentile
-    (defaults: 1st / 99th percentile, margin 0.25). A view that sees fewer than ``min_points`` points in
-    front of it uses every scene point that projects inside its image instead.
+    Every scene point in front of the view that projects inside its image counts, whether the view
+    matched it or not: SfM points are sparse on near, plain surfaces, and a neighbour may have matched
+    what this view did not. depth_min = (1 - margin[0]) * the low percentile, depth_max = (1 + margin[1])
+    * the high percentile (defaults: 1st / 99th percentile, margins 0.5 / 0.25; the near side gets more
+    room because that is where points are missing).
     """
     low, high = percentiles
+    near_margin, far_margin = margin
     if not 0 <= low < high <= 100:
         raise SceneError(f"depth percentiles must satisfy 0 <= low < high <= 100, got {percentiles}")
-    if not 0 <= margin < 1:
-        raise SceneError(f"depth margin must be in [0, 1), got {margin}")
+    if not (0 <= near_margin < 1 and far_margin >= 0):
+        raise SceneError(f"depth margins must be near in [0, 1) and far >= 0, got {margin}")
     ranges = []
     for k, view in enumerate(scene.views):
-        depths = _depths_in_view(view, scene.points[view.point_ids.astype(np.int64)], inside=False)
-        if depths.size < min_points:
-            depths = _depths_in_view(view, scene.points, inside=True)
+        depths = _depths_in_view(view, scene.points, inside=True)
         if depths.size == 0:
             raise SceneError(f"view {k} ({view.name}): no sparse point in front of the camera")
         near, far = np.percentile(depths, [low, high])
-        near, far = (1 - margin) * float(near), (1 + margin) * float(far)
+        near, far = (1 - near_margin) * float(near), (1 + far_margin) * float(far)
         if not (math.isfinite(near) and math.isfinite(far) and 0 < near < far):
             raise SceneError(f"view {k} ({view.name}): degenerate depth range [{near}, {far}]")
         ranges.append((near, far))
@@ -220,7 +219,7 @@ def write_scene(
     num_sources: int = NUM_SOURCES,
     depth_planes: int = DTU_NUM_DEPTH_PLANES,
     percentiles: tuple[float, float] = DEPTH_PERCENTILES,
-    margin: float = DEPTH_MARGIN,
+    margin: tuple[float, float] = DEPTH_MARGIN,
     extra: Callable[[Path], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[int, list[tuple[int, float]]]:
