@@ -46,6 +46,7 @@ def hololens_scene(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]
     root = tmp_path_factory.mktemp("photos")
     shutil.copytree(SCAN / "blended_images", root / "photos")
     result = bridge(root / "photos", root / "scene")
+    print(result.stderr)  # the stage times (pytest -s)
     assert result.returncode == 0, result.stderr[-3000:]
     return root / "scene", result.stderr + result.stdout
 
@@ -97,7 +98,7 @@ def test_the_app_runs_on_the_scene(hololens_scene: tuple[Path, str], tmp_path: P
     # on a tiny budget: 3 reference views at a quarter of the pixels
     result = run_cli(
         "data=mvsnet_folder", f"data.root={scene}", "train=false", f"hydra.run.dir={run_dir}",
-        "logger=csv", "trainer.limit_test_batches=3", "data.test_resize=[128,192]", timeout=1200,
+        "logger=csv", "++trainer.limit_test_batches=3", "data.test_resize=[128,192]", timeout=1200,
     )  # fmt: skip
     assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
     assert read_metrics(run_dir)["status"] == "ok"
@@ -116,6 +117,7 @@ def test_photos_of_two_sizes_get_two_cameras_and_one_written_size(tmp_path: Path
             image = cv2.resize(image, (307, 205), interpolation=cv2.INTER_AREA)
         cv2.imwrite(str(photos / source.name), image, [cv2.IMWRITE_JPEG_QUALITY, 95])
     result = bridge(photos, tmp_path / "scene")
+    print(result.stderr)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "2 cameras for 75 photos (by image size, no EXIF): 56 at 384x256; 19 at 307x205" in result.stderr
     scene = tmp_path / "scene"
