@@ -469,3 +469,44 @@ def test_feature_stage_gives_each_size_its_own_camera(
     assert by_name == {"p0.jpg": (80, 60), "p1.jpg": (64, 48), "p2.jpg": (80, 60), "p3.jpg": (64, 48)}
     assert main([*args[:3], str(tmp_path / "s2"), "--single-camera", "--min-views", "4"]) == 2
     assert "--camera-mode single: one camera needs one image size" in capsys.readouterr().err
+
+
+def test_exif_camera_and_zoom_get_their_own_cameras(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pycolmap = pytest.importorskip("pycolmap")
+    image_module = pytest.importorskip("PIL.Image")
+    images = tmp_path / "images"
+    images.mkdir()
+    for k, focal_35mm in enumerate([28, 28, 28, 50, 50, None]):
+        photo = image_module.fromarray(texture(k, 60, 80))
+        exif = image_module.Exif()
+        if focal_35mm is not None:
+            exif[0x010F], exif[0x0110] = "Acme", "Cam 1"  # make, model
+            exif.get_ifd(0x8769)[0xA405] = focal_35mm  # focal length in 35 mm film
+        photo.save(images / f"p{k}.jpg", exif=exif)
+    args = [
+        "--images",
+        str(images),
+        "--out",
+        str(tmp_path / "s"),
+        "--work",
+        str(tmp_path / "work"),
+        "--min-views",
+        "4",
+    ]
+    assert main(args) == 2  # random textures do not map; the feature stage has run
+    err = capsys.readouterr().err
+    assert "3 cameras for 6 photos (by image size and EXIF camera): 3 at 80x60 (Acme-Cam 1-28" in err
+    with pycolmap.Database.open(tmp_path / "work" / "database.db") as db:
+        cameras = {c.camera_id: c for c in db.read_all_cameras()}
+        by_name = {im.name: cameras[im.camera_id] for im in db.read_all_images()}
+    assert len({c.camera_id for c in by_name.values()}) == 3
+    assert by_name["p0.jpg"].camera_id == by_name["p2.jpg"].camera_id != by_name["p3.jpg"].camera_id
+    # the EXIF focal length is the prior COLMAP refines: 35 mm-equivalent focal lengths are defined on the
+    # 43.3 mm diagonal of a 36x24 mm frame, here 100 px
+    assert by_name["p0.jpg"].has_prior_focal_length and by_name["p3.jpg"].has_prior_focal_length
+    diagonal = math.hypot(80, 60) / math.hypot(36, 24)
+    assert by_name["p0.jpg"].focal_length == pytest.approx(28 * diagonal, rel=1e-3)
+    assert by_name["p3.jpg"].focal_length == pytest.approx(50 * diagonal, rel=1e-3)
+    assert not by_name["p5.jpg"].has_prior_focal_length
