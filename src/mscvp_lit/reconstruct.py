@@ -180,6 +180,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (HydraException, OmegaConfBaseException) as err:  # an override after -- that does not compose
         print(f"error: {describe_compose_error(err)}", file=sys.stderr)
         return 2
+    except ValueError as err:  # e.g. the fusion refusing depth maps the network filled with NaN
+        print(f"error: depth maps or fusion failed: {err}. Written so far: {run_dir}", file=sys.stderr)
+        return 1
     ply = run_dir / "points" / f"{SCAN}.ply"
     points = ply_vertex_count(ply) if ply.is_file() else 0
     print(f"scene:      {out / SCAN}  ({summary['views']} views at {summary['size']}; {summary['cameras']})")
