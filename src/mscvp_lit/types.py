@@ -47,6 +47,8 @@ class LevelOutput(TypedDict):
     strategy:       name of the hypothesis strategy that produced ``hypotheses`` (e.g. "dhs1").
     auf_confidence: [B, h, w] AUF confidence f in [0, 1] (only at levels with an AUF head).
     auf_sigma:      [B, h, w] unimodal-target spread (only at levels with an AUF head).
+    seen:           [B, h, w] bool, False where no source view sees the pixel at any hypothesis (its
+                    depth is then the coarser level's, or the range middle at the coarsest).
     """
 
     depth: Tensor
@@ -56,21 +58,25 @@ class LevelOutput(TypedDict):
     strategy: str
     auf_confidence: NotRequired[Tensor]
     auf_sigma: NotRequired[Tensor]
+    seen: NotRequired[Tensor]
 
 
 class NetworkOutput(TypedDict):
     """Output of ``PyramidMVSNet.forward``.
 
     depth:       [B, H, W] final (finest-level) depth.
-    confidence:  [B, H, W] photometric confidence of the final depth, in [0, 1].
+    confidence:  [B, H, W] photometric confidence of the final depth, in [0, 1] (0 where no source
+                 sees the pixel).
     levels:      list of LevelOutput, COARSEST FIRST (stage order, as the plan and the paper number
                  them); levels[-1] is the finest. ``mscvp_lit.compat`` converts to the official
                  finest-first lists.
+    unseen_fraction: [B] fraction of the final depth map's pixels that no source view sees.
     """
 
     depth: Tensor
     confidence: Tensor
     levels: list[LevelOutput]
+    unseen_fraction: NotRequired[Tensor]
 
 
 class LossOutput(TypedDict, total=False):
@@ -99,8 +105,10 @@ class TestStepOutput(TypedDict):
     depth:      [B, H, W] final depth.
     confidence: [B, H, W] its confidence in [0, 1].
     levels:     list of TestLevelOutput, coarsest first.
+    unseen_fraction: [B] fraction of each depth map that no source view sees (when the network says).
     """
 
     depth: Tensor
     confidence: Tensor
     levels: list[TestLevelOutput]
+    unseen_fraction: NotRequired[Tensor]

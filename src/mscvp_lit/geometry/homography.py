@@ -5,6 +5,10 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+# distance in pixels beyond the image border at which source coordinates are parked or clamped: more than
+# the one-pixel footprint of bilinear sampling under either grid convention (align_corners True / False)
+OUTSIDE = 3.0
+
 
 def _projection_4x4(intrinsics: Tensor, extrinsics: Tensor) -> Tensor:
     """[..., 4, 4] matrix ``[K [R|t]; 0 0 0 1]`` from K [..., 3, 3] and world-to-camera E [..., 4, 4]."""
@@ -49,7 +53,11 @@ def source_pixel_coordinates(
         hypotheses: [B, D, h, w] per-pixel depths or [B, D, 1, 1] planes (only ``rows`` of h are used).
         height, width: reference level size; rows: (start, stop) reference rows to project.
     Returns:
-        [B, S, D, n, 2] (x, y) source pixel coordinates, n = (stop - start) * width, row-major.
+        [B, S, D, n, 2] (x, y) source pixel coordinates, n = (stop - start) * width, row-major, always
+        finite: a point on or behind the source camera's image plane (depth <= 0 there, where the
+        projection divides by zero or mirrors the point into the image) and a projection far outside the
+        image both get coordinates :data:`OUTSIDE` pixels beyond the image border, which bilinear sampling
+        with zero padding reads as 0. A projection that bilinear sampling reads is never moved.
     """
     start, stop = rows
     device, dtype = rot.device, rot.dtype
@@ -66,5 +74,12 @@ def source_pixel_coordinates(
     else:
         depth = hypotheses[:, :, start:stop].reshape(batch, 1, 1, num_depth, -1)
     proj = rot_xyz.unsqueeze(3) * depth.to(dtype) + trans.unsqueeze(3)  # [B, S, 3, D, n]
-    xy = proj[:, :, :2] / proj[:, :, 2:3]
+    src_depth = proj[:, :, 2:3]
+    in_front = src_depth > 0
+    xy = proj[:, :, :2] / torch.where(in_front, src_depth, torch.ones_like(src_depth))
+    xy = torch.where(in_front, xy, -OUTSIDE)
+    # every coordinate beyond the clamp reads nothing under bilinear zero padding (with either grid
+    # convention), so the clamp changes no sample; it keeps huge values out of the integer index maths
+    high = torch.tensor([width - 1, height - 1], dtype=dtype, device=device).view(2, 1, 1) + OUTSIDE
+    xy = torch.minimum(xy, high).clamp_min(-OUTSIDE)
     return xy.permute(0, 1, 3, 4, 2)

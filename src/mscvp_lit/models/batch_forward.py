@@ -44,8 +44,11 @@ def concatenate_outputs(outputs: list[NetworkOutput]) -> NetworkOutput:
             else:
                 joined[key] = value
         levels.append(cast(LevelOutput, joined))
-    return {
+    joined_output: NetworkOutput = {
         "depth": torch.cat([out["depth"] for out in outputs]),
         "confidence": torch.cat([out["confidence"] for out in outputs]),
         "levels": levels,
     }
+    if all("unseen_fraction" in out for out in outputs):
+        joined_output["unseen_fraction"] = torch.cat([out["unseen_fraction"] for out in outputs])
+    return joined_output

@@ -123,26 +123,31 @@ class Executor:
         hypotheses: Tensor,
         rot: Tensor,
         trans: Tensor,
-    ) -> Tensor:
-        """Cost volume [B, C', D, h, w] of ref [B, C, h, w] and sources [B, S, C, h, w]; in inference, warped
-        in row chunks of at most ``max_warp_elements`` when the cost volume is row-local."""
+    ) -> tuple[Tensor, Tensor]:
+        """Cost volume [B, C', D, h, w] of ref [B, C, h, w] and sources [B, S, C, h, w], and ``seen``
+        [B, h, w] bool (some source sees the pixel, :meth:`HomographyWarper.sample`); in inference,
+        warped in row chunks of at most ``max_warp_elements`` when the cost volume is row-local."""
         batch, views, channels, height, width = src_features.shape
         per_row = batch * views * channels * hypotheses.shape[1] * width
         limit = self.settings.max_warp_elements
         if not inference() or limit is None or per_row * height <= limit or not cost_volume.row_local:
-            return cost_volume(ref_feature, warper(src_features, rot, trans, hypotheses))
+            warped, seen = warper.sample(src_features, rot, trans, hypotheses)
+            return cost_volume(ref_feature, warped), seen
         rows = max(1, limit // per_row)
         cost: Tensor | None = None
+        seen = torch.empty(batch, height, width, dtype=torch.bool, device=src_features.device)
         for start in range(0, height, rows):
             stop = min(start + rows, height)
-            warped = warper(src_features, rot, trans, hypotheses, rows=(start, stop))
+            warped, seen[:, start:stop] = warper.sample(
+                src_features, rot, trans, hypotheses, rows=(start, stop)
+            )
             chunk = cost_volume(ref_feature[:, :, start:stop], warped)
             del warped  # free the chunk's warped features before the next one
             if cost is None:
                 cost = chunk.new_empty(*chunk.shape[:3], height, width)
             cost[..., start:stop, :] = chunk
         assert cost is not None
-        return cost
+        return cost, seen
 
     def regularize(self, unet: nn.Module, cost: Tensor) -> Tensor:
         """Logits [B, D, h, w] of a cost volume [B, C, D, h, w]; in inference banded by rows, unless the

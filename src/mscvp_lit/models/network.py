@@ -13,7 +13,7 @@ from mscvp_lit.models.components.auf import AUFHead
 from mscvp_lit.models.components.confidence import photometric_confidence
 from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor
-from mscvp_lit.models.components.hypotheses import LevelContext
+from mscvp_lit.models.components.hypotheses import LevelContext, upsample_map
 from mscvp_lit.models.components.precision import full_precision
 from mscvp_lit.models.components.unet import BATCHNORM_MODES, CostRegularizationUNet, Regularizers
 from mscvp_lit.models.components.warping import HomographyWarper
@@ -162,7 +162,7 @@ class PyramidMVSNet(nn.Module):
         rot, trans = self.warping.projection(
             ctx.ref_intrinsics, ctx.ref_extrinsics, ctx.src_intrinsics, ctx.src_extrinsics
         )
-        cost = self._executor.cost(
+        cost, seen = self._executor.cost(
             self.warping, self.cost_volume, features[:, 0], features[:, 1:], hypotheses, rot, trans
         )
         del features  # the caller holds no other reference: freed before the UNet runs
@@ -170,12 +170,15 @@ class PyramidMVSNet(nn.Module):
         del cost
         # float32 even under bf16 autocast: near-uniform probabilities would otherwise bias the depth
         prob = torch.softmax(logits, dim=1, dtype=torch.float32)
+        depth = torch.sum(prob * hypotheses, dim=1)
         output = LevelOutput(
-            depth=torch.sum(prob * hypotheses, dim=1),
+            # a pixel that no source sees has nothing to match: it keeps the coarser estimate
+            depth=torch.where(seen, depth, unseen_depth(ctx).to(depth.dtype)),
             hypotheses=hypotheses.expand(-1, -1, *ctx.size),
             prob=prob,
             logits=logits,
             strategy=entry.strategy.name,
+            seen=seen,
         )
         if self.auf is not None and self.plan.carries_auf(ctx.stage):
             with self._executor.learned_layers(logits.device):
@@ -240,5 +243,19 @@ class PyramidMVSNet(nn.Module):
                 src_extrinsics=extrinsics[:, 1:],
             )
             levels.append(self._stage(ctx, features.pop()))
-        confidence = photometric_confidence(levels[-1]["prob"])
-        return NetworkOutput(depth=levels[-1]["depth"], confidence=confidence, levels=levels)
+        finest = levels[-1]
+        seen = finest["seen"]
+        confidence = torch.where(seen, photometric_confidence(finest["prob"]), 0.0)
+        unseen_fraction = 1.0 - seen.flatten(1).float().mean(1)
+        return NetworkOutput(
+            depth=finest["depth"], confidence=confidence, levels=levels, unseen_fraction=unseen_fraction
+        )
+
+
+def unseen_depth(ctx: LevelContext) -> Tensor:
+    """[B, h, w] depth of the pixels no source sees: the coarser level's (upsampled), or the middle of
+    the depth range at the coarsest level."""
+    if ctx.previous is not None:
+        return upsample_map(ctx.previous["depth"], ctx.size)
+    middle = ((ctx.depth_min.double() + ctx.depth_max.double()) / 2).float()
+    return middle.view(-1, 1, 1).expand(-1, *ctx.size)

@@ -151,7 +151,12 @@ class VarianceBasedRange(HypothesisStrategy):
         variance = torch.sum((hyps - depth.unsqueeze(1)) ** 2 * prob, dim=1)
         if self.keep_valid:
             variance = variance.clamp_min(1e-12)
-        return self.lam * variance**0.5
+            return self.lam * variance**0.5
+        # the released arithmetic where the variance is positive; 0 (a one-hot distribution) has an
+        # infinite square-root gradient, so such a pixel gets spread 0 with gradient 0 instead
+        positive = variance > 0
+        root = torch.where(positive, variance, torch.ones_like(variance)) ** 0.5
+        return self.lam * torch.where(positive, root, torch.zeros_like(root))
 
     def bounds(self, ctx: LevelContext) -> tuple[Tensor, Tensor]:
         """(low, high) [B, h, w] of the band."""
@@ -259,6 +264,9 @@ class EpipolarHypotheses(HypothesisStrategy):
             steps = k.to(depth_up.dtype) * torch.tensor(fixed, dtype=depth_up.dtype, device=depth_up.device)
             return depth_up.unsqueeze(1) + steps.view(1, -1, 1, 1)
         delta = self.interval(ctx, depth_up)  # [B] float64
+        # no baseline or a source behind the camera: no geometric interval; the range over D - 1 instead
+        fallback = (ctx.depth_max.double() - ctx.depth_min.double()) / (self.num_hypotheses - 1)
+        delta = torch.where(torch.isfinite(delta) & (delta > 0), delta, fallback)
         steps = k.double().view(1, -1, 1, 1) * delta.view(-1, 1, 1, 1)
         # computed in float64 and stored in float32, as the official code does
         exact = (depth_up.detach().double().unsqueeze(1) + steps).float()

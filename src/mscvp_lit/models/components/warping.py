@@ -51,13 +51,31 @@ class HomographyWarper(nn.Module):
             hypotheses: [B, D, h, w] per-pixel depths or [B, D, 1, 1] planes.
             rows: (start, stop) of the reference rows to warp (all rows when None).
         Returns:
-            [B, S, C, D, r, w] warped features, r = stop - start.
+            [B, S, C, D, r, w] warped features, r = stop - start; 0 where a sample falls outside the
+            source image or behind the source camera.
+        """
+        return self.sample(src_features, rot, trans, hypotheses, rows)[0]
+
+    def sample(
+        self,
+        src_features: Tensor,
+        rot: Tensor,
+        trans: Tensor,
+        hypotheses: Tensor,
+        rows: tuple[int, int] | None = None,
+    ) -> tuple[Tensor, Tensor]:
+        """:meth:`forward`, and which reference pixels any source sees.
+
+        Returns:
+            (warped [B, S, C, D, r, w], seen [B, r, w] bool): ``seen`` is False where no sample of any
+            source at any hypothesis reads the source image (all warped features exactly 0).
         """
         batch, views, channels, height, width = src_features.shape
         start, stop = rows if rows is not None else (0, height)
         num_depth = hypotheses.shape[1]
         with torch.no_grad(), full_precision(src_features.device):
             xy = source_pixel_coordinates(rot, trans, hypotheses.detach(), height, width, (start, stop))
+            seen = self._reads_image(xy, height, width).flatten(1, 2).any(1).view(batch, stop - start, width)
             grid = torch.stack(
                 (xy[..., 0] / ((width - 1) / 2) - 1, xy[..., 1] / ((height - 1) / 2) - 1), dim=-1
             )
@@ -70,4 +88,13 @@ class HomographyWarper(nn.Module):
             padding_mode="zeros",
             align_corners=self.align_corners,
         )
-        return warped.view(batch, views, channels, num_depth, stop - start, width)
+        return warped.view(batch, views, channels, num_depth, stop - start, width), seen
+
+    def _reads_image(self, xy: Tensor, height: int, width: int) -> Tensor:
+        """[..., 2] pixel coordinates -> [...] bool: the bilinear footprint overlaps the image."""
+        if self.align_corners:
+            ix, iy = xy[..., 0], xy[..., 1]
+        else:  # grid_sample's unnormalisation of x / ((W - 1) / 2) - 1 with align_corners=False
+            ix = xy[..., 0] * (width / (width - 1)) - 0.5
+            iy = xy[..., 1] * (height / (height - 1)) - 0.5
+        return (ix > -1) & (ix < width) & (iy > -1) & (iy < height)
