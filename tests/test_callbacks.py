@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -129,6 +130,7 @@ def run_test(
     scenes: dict[str, dict],
     loggers: list | bool = False,
     batch_size: int = 3,
+    module: L.LightningModule | None = None,
     **writer_args: Any,
 ):
     out = tmp_path / "run"
@@ -143,7 +145,7 @@ def run_test(
         enable_model_summary=False,
         default_root_dir=str(tmp_path),
     )
-    trainer.test(ExactDepthModule(), datamodule=SceneData(scenes, batch_size))
+    trainer.test(module or ExactDepthModule(), datamodule=SceneData(scenes, batch_size))
     return out, trainer, writer, probe
 
 
@@ -300,7 +302,7 @@ def test_maps_only_mode_keeps_no_buffers(tmp_path: Path) -> None:
     assert not (out / "points").exists() and not (out / "figures").exists()
     assert not (out / "pointcloud_metrics.json").exists()
     assert writer._buffers == {}
-    assert not any(key.startswith("test/") for key in trainer.callback_metrics)
+    assert [key for key in trainer.callback_metrics if key.startswith("test/")] == ["test/nonfinite_views"]
 
 
 def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -418,3 +420,60 @@ def test_each_data_config_names_its_evaluator() -> None:
             cfg = compose("main", overrides=[f"data={data}"])
         assert cfg.callbacks.test_export.evaluator == evaluator, data
     assert cfg.callbacks.test_export.dtu_gt_root is None  # data.dtu_gt_root, the one route
+
+
+class NonFiniteViewModule(ExactDepthModule):
+    """Exact depth, but NaN in the given rows of the given (scan, view) references; unseen fractions."""
+
+    def __init__(self, bad: dict[tuple[str, int], slice], unseen: dict[tuple[str, int], float]) -> None:
+        super().__init__()
+        self.bad = bad
+        self.unseen = unseen
+
+    def test_step(self, batch: dict[str, Any], batch_idx: int) -> dict[str, Any]:
+        output = super().test_step(batch, batch_idx)
+        depth = output["depth"].clone()
+        keys = list(zip(batch["scan"], batch["view_ids"][:, 0].tolist(), strict=True))
+        for b, key in enumerate(keys):
+            if key in self.bad:
+                depth[b, self.bad[key]] = torch.nan
+        output["depth"] = depth
+        output["unseen_fraction"] = torch.tensor([self.unseen.get(key, 0.0) for key in keys])
+        return output
+
+
+def test_a_nonfinite_view_is_named_zeroed_and_left_out_of_fusion(tmp_path: Path) -> None:
+    scenes = build_scans()
+    bad = {("scan1", 4): slice(None), ("scan1", 7): slice(5, 6)}
+    bad.update({("scan2", view): slice(None) for view in VIEW_IDS})  # scan2: no usable view at all
+    module = NonFiniteViewModule(bad, unseen={("scan1", 3): 0.75, ("scan1", 8): 0.25})
+    with pytest.warns(UserWarning) as caught:
+        out, trainer, _writer, _probe = run_test(tmp_path, scenes, module=module)
+    messages = [str(w.message) for w in caught]
+    pixels = 48 * 64
+
+    def warned(text: str) -> bool:
+        return any(text in m for m in messages)
+
+    assert warned(f"scan1 view 00000004: {pixels} of {pixels} depth pixels (100.0 %) were NaN or inf")
+    assert warned("scan1 view 00000007: 64 of 3072 depth pixels (2.1 %) were NaN or inf; written as 0")
+    assert warned("left out of fusion") and warned("scan2: no usable view to fuse")
+    assert warned("scan1 view 00000003: no source view sees 75.0 % of the depth map")
+    assert not warned("scan1 view 00000008: no source")
+    # written with the non-finite pixels 0 (invalid), the rest untouched
+    np.testing.assert_array_equal(read_pfm(out / "depth" / "scan1" / "00000004.pfm"), 0.0)
+    depth7 = read_pfm(out / "depth" / "scan1" / "00000007.pfm")
+    expected = scenes["scan1"]["depths"][VIEW_IDS.index(7)].copy()
+    expected[5] = 0.0
+    np.testing.assert_array_equal(depth7, expected)
+    assert (read_pfm(out / "confidence" / "scan1" / "00000007.pfm")[5] == 0).all()
+    # scan1 is fused from its four usable views; scan2 has none and gets no cloud; the metrics are written
+    assert (out / "points" / "scan1.ply").is_file() and not (out / "points" / "scan2.ply").exists()
+    content = json.loads((out / "pointcloud_metrics.json").read_text())
+    assert content["scans"]["scan1"]["num_views"] == 4 and content["scans"]["scan2"]["num_views"] == 0
+    assert content["views"]["scan1"]["nonfinite_views"] == [4, 7]
+    assert content["views"]["scan2"]["nonfinite_views"] == VIEW_IDS
+    assert content["views"]["scan1"]["unseen_fraction"]["3"] == 0.75
+    metrics = trainer.callback_metrics
+    assert float(metrics["test/nonfinite_views"]) == 2 + len(VIEW_IDS)
+    assert math.isfinite(float(metrics["test/gt_acc"])) and "test/scan2/gt_acc" not in metrics

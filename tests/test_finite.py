@@ -22,6 +22,7 @@ HOLOLENS = Path(__file__).resolve().parents[2] / "shared" / "data" / "hololens_m
 # the default network and each official-faithful one, with the loss it is trained with
 NETS = {"mscvp": "paper", "mscvp_official": "released", "cvp_official": "cvp"}
 DMIN, DMAX = 400.0, 800.0
+CASES = ["no_overlap", "behind", "identical"]
 
 
 def _module(name: str) -> MVSModule:
@@ -77,7 +78,7 @@ def _check_finite(output: dict, unseen: bool) -> None:
     assert output["unseen_fraction"].tolist() == [1.0 if unseen else 0.0]
 
 
-@pytest.mark.parametrize("case", ["no_overlap", "behind", "identical"])
+@pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("name", list(NETS))
 def test_every_level_is_finite_whatever_the_sources_see(name: str, case: str) -> None:
     module = _module(name).eval()
@@ -94,7 +95,7 @@ def test_every_level_is_finite_whatever_the_sources_see(name: str, case: str) ->
         assert (output["confidence"] == 0).all()
 
 
-@pytest.mark.parametrize("case", ["no_overlap", "behind", "identical"])
+@pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("name", list(NETS))
 def test_training_loss_and_gradients_stay_finite(name: str, case: str) -> None:
     module = _module(name).train()
@@ -193,3 +194,16 @@ def test_far_apart_real_frames_give_finite_depth(tmp_path: Path, name: str) -> N
         fractions.append(unseen)
     assert len(fractions) == len(wanted)
     assert max(fractions) > 0.5 and all(0 <= f <= 1 and math.isfinite(f) for f in fractions)
+
+
+def test_the_test_loop_logs_the_mean_unseen_fraction() -> None:
+    import lightning as L
+    from torch.utils.data import DataLoader
+
+    items = [{k: v[0] for k, v in _batch(case).items()} for case in CASES]
+    trainer = L.Trainer(
+        accelerator="cpu", logger=False, enable_progress_bar=False, enable_model_summary=False
+    )
+    trainer.test(_module("mscvp"), DataLoader(items, batch_size=1))  # type: ignore[arg-type]
+    # no_overlap and behind: 1 (nothing seen), identical: 0
+    assert float(trainer.callback_metrics["test/unseen_fraction"]) == pytest.approx(2 / 3)

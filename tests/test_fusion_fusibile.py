@@ -248,7 +248,13 @@ def test_bad_settings_are_reported(scene: dict) -> None:
         fuse(**scene, pairs=[[1]], preset="fusibile")
     bad = {**scene, "depths": scene["depths"].copy()}
     bad["depths"][2, 3, 4] = np.nan
-    with pytest.raises(ValueError, match=r"depths of view index\(es\) \[2\] contain NaN"):
+    with pytest.warns(
+        UserWarning, match=r"view index\(es\) \[2\] contain NaN or inf; those views are left out"
+    ):
+        points, _ = run_preset(bad)
+    assert 0 < len(points) < len(run_preset(scene)[0])  # the others still fuse, without view 2's points
+    bad["depths"][:] = np.inf
+    with pytest.raises(ValueError, match=r"no usable view: .* every view \[0, 1, 2, 3, 4\] contain NaN"):
         run_preset(bad)
 
 

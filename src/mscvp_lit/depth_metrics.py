@@ -55,7 +55,8 @@ class DepthMetrics(Metric):
                 f"DepthMetrics: shapes differ: pred {tuple(pred.shape)}, target {tuple(target.shape)}, "
                 f"mask {tuple(mask.shape)}"
             )
-        valid = mask.bool() & torch.isfinite(target) & (target > 0)
+        # a NaN / inf prediction is not scored (the test export counts such views, test/nonfinite_views)
+        valid = mask.bool() & torch.isfinite(target) & (target > 0) & torch.isfinite(pred)
         err = (pred.detach().double() - target.double())[valid]
         gt = target.double()[valid]
         abs_err = err.abs()

@@ -6,6 +6,11 @@ the step ``python -m mscvp_lit.fusion --run-dir`` runs too) as soon as all views
 for it (``reference_views(scan)``) have arrived, and otherwise at the end of the test epoch. Metrics are
 logged as ``test/acc``, ``test/comp``, ``test/overall`` (evaluator ``dtu``) or ``test/gt_acc`` ...
 (``gt_depth``), plus per scan, and written to ``pointcloud_metrics.json``.
+
+A view whose depth or confidence holds NaN or inf is named in a warning, written with those pixels 0
+(invalid), left out of fusion and counted as ``test/nonfinite_views``; the others are fused as usual.
+Each view's ``unseen_fraction`` (no source sees that part of it) goes to ``pointcloud_metrics.json``,
+with a warning above ``UNSEEN_WARNING``.
 """
 
 from __future__ import annotations
@@ -35,6 +40,9 @@ from mscvp_lit.export import (
     summarize,
     write_metrics_json,
 )
+
+# a view whose depth map is more than this fraction unseen by every source gets a warning
+UNSEEN_WARNING = 0.5
 
 
 class TestTimeExport(L.Callback):
@@ -127,6 +135,8 @@ class TestTimeExport(L.Callback):
         self._figure_views: set[tuple[str, int]] = set()
         self._finished: set[str] = set()
         self.scan_metrics: dict[str, dict[str, Any]] = {}
+        self.nonfinite_views: dict[str, list[int]] = {}  # written as 0, not fused
+        self.unseen_fractions: dict[str, dict[int, float]] = {}
 
     @staticmethod
     def _test_dataset(trainer: L.Trainer) -> Any:
@@ -184,11 +194,12 @@ class TestTimeExport(L.Callback):
             seen = self._seen.setdefault(record.scan, set())
             if record.view in seen or record.scan in self._finished:
                 continue  # duplicated by a distributed sampler's padding
+            self._check_view(record)
             figure = self.view_files.write(self.layout, record)
             if figure is not None:
                 self._log_figure(trainer, record, figure)
             seen.add(record.view)
-            if self.fuse_points:
+            if self.fuse_points and not record.nonfinite_pixels:
                 record.levels = None
                 if not uses_depth_gt:
                     record.depth_gt = None
@@ -209,9 +220,19 @@ class TestTimeExport(L.Callback):
                 self._finish_scan(pl_module, scan)
             summary = summarize(self.scan_metrics)
             if self.fuse_points:
+                views = {
+                    scan: {
+                        "nonfinite_views": self.nonfinite_views.get(scan, []),
+                        "unseen_fraction": {
+                            str(v): u for v, u in sorted(self.unseen_fractions.get(scan, {}).items())
+                        },
+                    }
+                    for scan in sorted(self._seen)
+                }
                 write_metrics_json(
-                    self.layout.metrics, self.fusion, self.dtu_gt_root, self.scan_metrics, summary
+                    self.layout.metrics, self.fusion, self.dtu_gt_root, self.scan_metrics, summary, views
                 )
+            summary["test/nonfinite_views"] = float(sum(len(v) for v in self.nonfinite_views.values()))
         if trainer.world_size > 1:
             summary = trainer.strategy.broadcast(summary, src=0)
         for key, value in summary.items():
@@ -236,6 +257,27 @@ class TestTimeExport(L.Callback):
                 caption = f"{record.scan} view {record.view:08d}"
                 logger.log_image(key="test/depth_range", images=[figure], caption=[caption])
 
+    def _check_view(self, record: ViewRecord) -> None:
+        """Warn about a view with non-finite depth (written as 0, not fused) or that no source sees."""
+        name = f"{record.scan} view {record.view:08d}"
+        if record.nonfinite_pixels:
+            self.nonfinite_views.setdefault(record.scan, []).append(record.view)
+            warnings.warn(
+                f"{name}: {record.nonfinite_pixels} of {record.depth.size} depth pixels "
+                f"({100 * record.nonfinite_pixels / record.depth.size:.1f} %) were NaN or inf; written as 0 "
+                f"(invalid) to {self.layout.depth(record.scan, record.view)} and left out of fusion",
+                stacklevel=2,
+            )
+        if record.unseen_fraction is None:
+            return
+        self.unseen_fractions.setdefault(record.scan, {})[record.view] = record.unseen_fraction
+        if record.unseen_fraction > UNSEEN_WARNING:
+            warnings.warn(
+                f"{name}: no source view sees {100 * record.unseen_fraction:.1f} % of the depth map (depth "
+                "there is the coarser estimate, confidence 0): its pair-list sources barely overlap it",
+                stacklevel=2,
+            )
+
     def _device(self, pl_module: L.LightningModule) -> torch.device:
         if self.fusion_device == "auto":
             return pl_module.device
@@ -248,7 +290,17 @@ class TestTimeExport(L.Callback):
         self._finished.add(scan)
         pairs = {int(v): [int(s) for s in sources] for v, sources in self._dataset.pairs(scan).items()}
         self.view_files.write_pair_list(self.layout, scan, pairs)
-        if not self.fuse_points or not records:
+        if not self.fuse_points:
+            return
+        if not records:
+            bad = sorted(self.nonfinite_views.get(scan, []))
+            if bad:
+                warnings.warn(
+                    f"{scan}: no usable view to fuse (every tested view {bad} had NaN or inf depth); "
+                    f"no point cloud written",
+                    stacklevel=2,
+                )
+                self.scan_metrics[scan] = {"num_views": 0, "num_points": 0}
             return
         views = ScanViews.from_records(scan, records, pairs)
         ply = self.layout.points(scan)

@@ -20,6 +20,9 @@ class ViewRecord:
     intrinsic: [3,3] float64 at the depth's size. extrinsic: [4,4] float64 world-to-camera.
     depth_gt: [H,W] float32 (0 where unknown) or None. levels: coarsest first, each ``depth``, ``hyp_min``,
     ``hyp_max`` as [h,w] float32, kept only for the views that get a range figure.
+    nonfinite_pixels: pixels whose depth or confidence was NaN or inf, set to 0 (invalid) in both maps;
+    such a view is not fused. unseen_fraction: fraction of the depth map no source view sees (None: the
+    network does not say).
     """
 
     scan: str
@@ -33,10 +36,20 @@ class ViewRecord:
     depth_max: float
     depth_gt: np.ndarray | None = None
     levels: list[dict[str, np.ndarray]] | None = None
+    nonfinite_pixels: int = 0
+    unseen_fraction: float | None = None
 
 
 def _numpy(tensor: Tensor, dtype: Any = np.float32) -> np.ndarray:
     return tensor.detach().float().cpu().numpy().astype(dtype, copy=False)
+
+
+def _zero_nonfinite(depth: np.ndarray, confidence: np.ndarray) -> int:
+    """Set the pixels whose depth or confidence is NaN or inf to 0 in both maps (in place); their count."""
+    bad = ~(np.isfinite(depth) & np.isfinite(confidence))
+    depth[bad] = 0.0
+    confidence[bad] = 0.0
+    return int(bad.sum())
 
 
 def records_from_batch(
@@ -87,12 +100,15 @@ def records_from_batch(
                 {k: _numpy(level[k][b]) for k in ("depth", "hyp_min", "hyp_max")}
                 for level in outputs["levels"]
             ]
+        depth_np, confidence_np = _numpy(depth[b]).copy(), _numpy(confidence[b]).copy()
+        nonfinite = _zero_nonfinite(depth_np, confidence_np)
+        unseen = outputs.get("unseen_fraction")
         records.append(
             ViewRecord(
                 scan=scan,
                 view=view,
-                depth=_numpy(depth[b]),
-                confidence=_numpy(confidence[b]),
+                depth=depth_np,
+                confidence=confidence_np,
                 image=np.ascontiguousarray(image_np),
                 intrinsic=intrinsic,
                 extrinsic=batch["extrinsics"][b, 0].detach().double().cpu().numpy().copy(),
@@ -100,6 +116,8 @@ def records_from_batch(
                 depth_max=float(batch["depth_max"][b]),
                 depth_gt=depth_gt,
                 levels=levels,
+                nonfinite_pixels=nonfinite,
+                unseen_fraction=None if unseen is None else float(unseen[b]),
             )
         )
     return records

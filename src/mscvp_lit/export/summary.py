@@ -43,14 +43,18 @@ def write_metrics_json(
     dtu_gt_root: Path | None,
     scan_metrics: Mapping[str, Mapping[str, Any]],
     summary: Mapping[str, float],
+    views: Mapping[str, Any] | None = None,
 ) -> None:
-    """Fusion settings, DTU ground truth, per-scan metrics and their means (non-finite values: null)."""
+    """Fusion settings, DTU ground truth, per-scan metrics and their means (non-finite values: null), and
+    ``views``: per scan, what the test loop noted about its views (non-finite ones, unseen fractions)."""
     content = {
         "fusion": {"preset": fusion.preset, **fusion.settings.as_kwargs()},
         "dtu_gt_root": str(dtu_gt_root) if dtu_gt_root else None,
         "scans": dict(scan_metrics),
         "mean": {k.removeprefix("test/"): v for k, v in summary.items() if k.count("/") == 1},
     }
+    if views is not None:
+        content["views"] = dict(views)
     text = json.dumps(finite_or_none(content), indent=2, default=_json_default, allow_nan=False)
     write_bytes_atomic(path, (text + "\n").encode())
 

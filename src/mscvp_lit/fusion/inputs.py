@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -31,6 +32,25 @@ def _as_tensor(value: ArrayLike, name: str, dtype: torch.dtype, device: torch.de
     return value.to(device=device if device is not None else value.device, dtype=dtype)
 
 
+def _leave_out_nonfinite_views(depths: Tensor, confidences: Tensor) -> tuple[Tensor, Tensor]:
+    """Views whose depth or confidence holds NaN or inf are left out (all depths 0, i.e. invalid), with a
+    warning naming them; raises ValueError when no view is left."""
+    finite = (torch.isfinite(depths) & torch.isfinite(confidences)).flatten(1).all(1)
+    if bool(finite.all()):
+        return depths, confidences
+    bad = torch.nonzero(~finite).flatten().tolist()
+    if not bool(finite.any()):
+        raise ValueError(
+            f"fuse: no usable view: the depths or confidences of every view {bad} contain NaN or inf"
+        )
+    warnings.warn(
+        f"fuse: depths or confidences of view index(es) {bad} contain NaN or inf; those views are left out",
+        stacklevel=3,
+    )
+    keep = finite.view(-1, 1, 1)
+    return torch.where(keep, depths, 0.0), torch.where(keep, confidences, 0.0)
+
+
 def prepare_inputs(
     depths: ArrayLike,
     confidences: ArrayLike,
@@ -38,7 +58,8 @@ def prepare_inputs(
     extrinsics: ArrayLike,
     images: ArrayLike | None,
 ) -> FusionInputs:
-    """Convert and check shapes, intrinsics' last row and finiteness; the device follows ``depths``."""
+    """Convert and check shapes and intrinsics' last row, leave out views with NaN or inf depths or
+    confidences (a warning; an error when that leaves none); the device follows ``depths``."""
     depth_t = _as_tensor(depths, "depths", torch.float32)
     device = depth_t.device
     conf_t = _as_tensor(confidences, "confidences", torch.float32, device)
@@ -58,11 +79,7 @@ def prepare_inputs(
     last_row = torch.tensor([0.0, 0.0, 1.0], dtype=torch.float64, device=device)
     if not torch.allclose(k_t[:, 2], last_row.expand(num_views, 3)):
         raise ValueError("fuse: intrinsics must have the last row [0, 0, 1]")
-    for name, tensor in (("depths", depth_t), ("confidences", conf_t)):
-        finite = torch.isfinite(tensor).flatten(1).all(1)
-        if not bool(finite.all()):
-            bad = torch.nonzero(~finite).flatten().tolist()
-            raise ValueError(f"fuse: {name} of view index(es) {bad} contain NaN or inf")
+    depth_t, conf_t = _leave_out_nonfinite_views(depth_t, conf_t)
     image_t: Tensor | None = None
     if images is not None:
         image_t = _as_tensor(images, "images", torch.uint8, device)

@@ -216,7 +216,7 @@ class MVSModule(L.LightningModule):
             self.test_metrics.update(
                 output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"]
             )
-        return {
+        result: TestStepOutput = {
             "depth": output["depth"].detach(),
             "confidence": output["confidence"].detach(),
             "levels": [
@@ -228,6 +228,16 @@ class MVSModule(L.LightningModule):
                 for lv in output["levels"]
             ],
         }
+        if "unseen_fraction" in output:  # the pair list's fault when high: no source sees those pixels
+            result["unseen_fraction"] = output["unseen_fraction"].detach()
+            self.log(
+                "test/unseen_fraction",
+                result["unseen_fraction"].float().mean(),
+                batch_size=batch["images"].shape[0],
+                on_epoch=True,
+                on_step=False,
+            )
+        return result
 
     def on_test_epoch_end(self) -> None:
         self._log_metrics(self.test_metrics)
