@@ -41,6 +41,8 @@ def _source_pose(case: str) -> torch.Tensor:
         pose[0, 3] = -1e5
     elif case == "behind":  # turned around: the scene lies behind the source camera
         pose[:3, :3] = torch.diag(torch.tensor([-1.0, 1.0, -1.0]))
+    elif case == "partial":  # to the side: the reference's right part leaves the source image
+        pose[0, 3] = -300.0
     elif case != "identical":  # "identical": the source is the reference camera (no baseline)
         raise ValueError(case)
     return pose
@@ -207,3 +209,19 @@ def test_the_test_loop_logs_the_mean_unseen_fraction() -> None:
     trainer.test(_module("mscvp"), DataLoader(items, batch_size=1))  # type: ignore[arg-type]
     # no_overlap and behind: 1 (nothing seen), identical: 0
     assert float(trainer.callback_metrics["test/unseen_fraction"]) == pytest.approx(2 / 3)
+
+
+def test_a_partly_seen_view_has_zero_confidence_exactly_where_unseen_and_chunks_agree() -> None:
+    module = _module("mscvp").eval()
+    batch = _batch("partial")
+    with torch.no_grad():
+        whole = module.evaluate(batch, num_levels=3)
+        module.net.execution = {"max_warp_elements": 2000}  # warp in chunks of a few rows
+        chunked = module.evaluate(batch, num_levels=3)
+    seen = whole["levels"][-1]["seen"]
+    fraction = float(whole["unseen_fraction"])
+    assert 0.2 < fraction < 0.8 and fraction == pytest.approx(1 - seen.float().mean().item())
+    assert (whole["confidence"][~seen] == 0).all() and (whole["confidence"][seen] > 0).all()
+    for ours, theirs in zip(whole["levels"], chunked["levels"], strict=True):
+        assert torch.equal(ours["seen"], theirs["seen"])
+        assert torch.allclose(ours["depth"], theirs["depth"], atol=1e-3)
