@@ -477,3 +477,4 @@ def test_a_nonfinite_view_is_named_zeroed_and_left_out_of_fusion(tmp_path: Path)
     metrics = trainer.callback_metrics
     assert float(metrics["test/nonfinite_views"]) == 2 + len(VIEW_IDS)
     assert math.isfinite(float(metrics["test/gt_acc"])) and "test/scan2/gt_acc" not in metrics
+    assert float(metrics["test/scan1/unseen_fraction"]) == pytest.approx((0.75 + 0.25) / len(VIEW_IDS))

@@ -10,7 +10,7 @@ logged as ``test/acc``, ``test/comp``, ``test/overall`` (evaluator ``dtu``) or `
 A view whose depth or confidence holds NaN or inf is named in a warning, written with those pixels 0
 (invalid), left out of fusion and counted as ``test/nonfinite_views``; the others are fused as usual.
 Each view's ``unseen_fraction`` (no source sees that part of it) goes to ``pointcloud_metrics.json``,
-with a warning above ``UNSEEN_WARNING``.
+with a warning above ``UNSEEN_WARNING``; its mean per scan is logged as ``test/<scan>/unseen_fraction``.
 """
 
 from __future__ import annotations
@@ -233,6 +233,8 @@ class TestTimeExport(L.Callback):
                     self.layout.metrics, self.fusion, self.dtu_gt_root, self.scan_metrics, summary, views
                 )
             summary["test/nonfinite_views"] = float(sum(len(v) for v in self.nonfinite_views.values()))
+            for scan, fractions in sorted(self.unseen_fractions.items()):
+                summary[f"test/{scan}/unseen_fraction"] = float(np.mean(list(fractions.values())))
         if trainer.world_size > 1:
             summary = trainer.strategy.broadcast(summary, src=0)
         for key, value in summary.items():
@@ -261,11 +263,12 @@ class TestTimeExport(L.Callback):
         """Warn about a view with non-finite depth (written as 0, not fused) or that no source sees."""
         name = f"{record.scan} view {record.view:08d}"
         if record.nonfinite_pixels:
+            where = f" to {self.layout.depth(record.scan, record.view)}" if self.view_files.maps else ""
             self.nonfinite_views.setdefault(record.scan, []).append(record.view)
             warnings.warn(
                 f"{name}: {record.nonfinite_pixels} of {record.depth.size} depth pixels "
                 f"({100 * record.nonfinite_pixels / record.depth.size:.1f} %) were NaN or inf; written as 0 "
-                f"(invalid) to {self.layout.depth(record.scan, record.view)} and left out of fusion",
+                f"(invalid){where} and left out of fusion",
                 stacklevel=2,
             )
         if record.unseen_fraction is None:
