@@ -13,7 +13,11 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import instantiate
 
-from mscvp_lit.geometry.homography import reference_to_source_projection, source_pixel_coordinates
+from mscvp_lit.geometry.homography import (
+    clamp_outside,
+    reference_to_source_projection,
+    source_pixel_coordinates,
+)
 from mscvp_lit.models.components.hypotheses import upsample_map
 from mscvp_lit.models.module import MVSModule, NonFiniteLossError
 
@@ -89,7 +93,8 @@ def test_every_level_is_finite_whatever_the_sources_see(name: str, case: str) ->
         output = module.evaluate(batch, num_levels=3)
     unseen = case != "identical"
     _check_finite(output, unseen)
-    if unseen:  # nothing to match: the range middle, carried through every finer level, confidence 0
+    if unseen and module.net.unseen_pixels == "coarser":
+        # nothing to match: the range middle, carried through every finer level, confidence 0
         levels = output["levels"]
         assert torch.equal(levels[0]["depth"], torch.full_like(levels[0]["depth"], (DMIN + DMAX) / 2))
         for coarse, fine in itertools.pairwise(levels):
@@ -137,10 +142,12 @@ def test_source_coordinates_are_finite_and_park_points_behind_the_camera() -> No
     assert torch.isfinite(xy).all()
     assert (xy[0, 0, 0] == -3).all() and (xy[0, 1] == -3).all()  # on the source plane; behind the source
     ys, xs = torch.meshgrid(torch.arange(6.0), torch.arange(8.0), indexing="ij")
-    # depth 6 is 1 in front of the first source: magnified 6x about the principal point, then clamped
+    # depth 6 is 1 in front of the first source: magnified 6x about the principal point
     expected = torch.stack(((xs.flatten() - 4) * 6 + 4, (ys.flatten() - 3) * 6 + 3), dim=-1)
-    expected = torch.minimum(expected.clamp_min(-3), torch.tensor([7 + 3.0, 5 + 3.0]))
     assert torch.allclose(xy[0, 0, 1], expected, atol=1e-4)
+    clamped = clamp_outside(torch.tensor([[-1e30, 2.5], [math.inf, -0.5], [math.nan, 9.0]]), 6, 8)
+    assert torch.equal(clamped[:2], torch.tensor([[-3.0, 2.5], [10.0, -0.5]]))
+    assert clamped[2, 0].isnan() and clamped[2, 1] == 8.0
 
 
 # ------------------------------------------------------------------------------- real frames
@@ -192,7 +199,8 @@ def test_far_apart_real_frames_give_finite_depth(tmp_path: Path, name: str) -> N
             assert torch.isfinite(level["depth"]).all(), f"view {int(item['view_ids'][0])} level {stage}"
         assert torch.isfinite(output["confidence"]).all()
         unseen = float(output["unseen_fraction"])
-        assert (output["confidence"] == 0).float().mean() >= unseen - 1e-6
+        if module.net.unseen_pixels == "coarser":
+            assert (output["confidence"] == 0).float().mean() >= unseen - 1e-6
         fractions.append(unseen)
     assert len(fractions) == len(wanted)
     assert max(fractions) > 0.5 and all(0 <= f <= 1 and math.isfinite(f) for f in fractions)

@@ -16,3 +16,6 @@ num_levels: 3
 # otherwise: 5 pyramid levels (nscale 5) and batch-statistics BatchNorm (eval.py never calls model.eval())
 eval_num_levels: 5
 eval_batchnorm: batch
+# a pixel no source view sees keeps the network's soft-argmax over its zero cost, as released (such pixels
+# occur at the borders of ordinary inputs); the default network gives it the coarser depth, confidence 0
+unseen_pixels: official

@@ -19,3 +19,6 @@ num_levels: 3
 # "Evaluation BatchNorm", has the measurements behind this default)
 eval_num_levels: null
 eval_batchnorm: batch
+# a pixel no source view sees at any hypothesis: the coarser level's depth (range middle at the coarsest
+# level) with confidence 0 ("official": the network's soft-argmax over its zero cost, as released)
+unseen_pixels: coarser

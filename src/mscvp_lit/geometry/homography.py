@@ -53,11 +53,10 @@ def source_pixel_coordinates(
         hypotheses: [B, D, h, w] per-pixel depths or [B, D, 1, 1] planes (only ``rows`` of h are used).
         height, width: reference level size; rows: (start, stop) reference rows to project.
     Returns:
-        [B, S, D, n, 2] (x, y) source pixel coordinates, n = (stop - start) * width, row-major, always
-        finite: a point on or behind the source camera's image plane (depth <= 0 there, where the
-        projection divides by zero or mirrors the point into the image) and a projection far outside the
-        image both get coordinates :data:`OUTSIDE` pixels beyond the image border, which bilinear sampling
-        with zero padding reads as 0. A projection that bilinear sampling reads is never moved.
+        [B, S, D, n, 2] (x, y) source pixel coordinates, n = (stop - start) * width, row-major. A point
+        on or behind the source camera's image plane (depth <= 0 there, where the projection divides by
+        zero or mirrors the point into the image) gets (-OUTSIDE, -OUTSIDE), outside the image, which
+        bilinear sampling with zero padding reads as 0 (:func:`clamp_outside` bounds the rest).
     """
     start, stop = rows
     device, dtype = rot.device, rot.dtype
@@ -78,8 +77,15 @@ def source_pixel_coordinates(
     in_front = src_depth > 0
     xy = proj[:, :, :2] / torch.where(in_front, src_depth, torch.ones_like(src_depth))
     xy = torch.where(in_front, xy, -OUTSIDE)
-    # every coordinate beyond the clamp reads nothing under bilinear zero padding (with either grid
-    # convention), so the clamp changes no sample; it keeps huge values out of the integer index maths
-    high = torch.tensor([width - 1, height - 1], dtype=dtype, device=device).view(2, 1, 1) + OUTSIDE
-    xy = torch.minimum(xy, high).clamp_min(-OUTSIDE)
     return xy.permute(0, 1, 3, 4, 2)
+
+
+def clamp_outside(xy: Tensor, height: int, width: int) -> Tensor:
+    """Pixel coordinates [..., 2] clamped to [-OUTSIDE, size - 1 + OUTSIDE] (NaN stays NaN).
+
+    Every coordinate beyond that range reads nothing under bilinear sampling with zero padding (with
+    either grid convention), so the clamp changes no sample; it keeps huge or infinite values (a point
+    just in front of the source camera) out of the sampler's integer index arithmetic.
+    """
+    high = torch.tensor([width - 1, height - 1], dtype=xy.dtype, device=xy.device) + OUTSIDE
+    return torch.minimum(xy, high).clamp_min(-OUTSIDE)

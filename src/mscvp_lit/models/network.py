@@ -21,6 +21,8 @@ from mscvp_lit.models.execution import ExecutionSettings, Executor
 from mscvp_lit.models.plan import HypothesisPlan
 from mscvp_lit.types import LevelOutput, NetworkOutput
 
+UNSEEN_PIXELS = ("coarser", "official")
+
 
 class PyramidMVSNet(nn.Module):
     """Multi-view stereo on an image pyramid (CVP-MVSNet / MSCVP-MVSNet family).
@@ -44,6 +46,10 @@ class PyramidMVSNet(nn.Module):
             "batch" (the statistics of each level's whole cost volume, as in training at batch size 1
             and as the released eval.py scripts, which never call ``model.eval()``) or "running"
             (running statistics, ``model.eval()``).
+        unseen_pixels: the depth of a pixel that no source view sees at any hypothesis (its cost volume
+            is all zero): "coarser" (the coarser level's depth, the range middle at the coarsest level,
+            with confidence 0) or "official" (the soft-argmax over the zero cost, as the released code;
+            such pixels occur at the image borders of ordinary inputs, so the faithful networks keep it).
 
     Geometry (projections, hypotheses, sampling grids), the softmax over hypotheses, the depth
     expectation and the confidence always run in float32 or float64, outside any autocast region.
@@ -61,8 +67,11 @@ class PyramidMVSNet(nn.Module):
         execution: ExecutionSettings | Mapping[str, Any] | None = None,
         eval_num_levels: int | None = None,
         eval_batchnorm: str = "batch",
+        unseen_pixels: str = "coarser",
     ) -> None:
         super().__init__()
+        if unseen_pixels not in UNSEEN_PIXELS:
+            raise ValueError(f"unseen_pixels must be one of {UNSEEN_PIXELS}, got {unseen_pixels!r}")
         if eval_batchnorm not in BATCHNORM_MODES:
             raise ValueError(f"eval_batchnorm must be one of {BATCHNORM_MODES}, got {eval_batchnorm!r}")
         if eval_num_levels is not None and eval_num_levels < len(plan):
@@ -98,6 +107,7 @@ class PyramidMVSNet(nn.Module):
         self.execution = execution
         self.eval_num_levels = num_levels if eval_num_levels is None else int(eval_num_levels)
         self.eval_batchnorm = eval_batchnorm
+        self.unseen_pixels = unseen_pixels
 
     @property
     def execution(self) -> ExecutionSettings:
@@ -171,9 +181,10 @@ class PyramidMVSNet(nn.Module):
         # float32 even under bf16 autocast: near-uniform probabilities would otherwise bias the depth
         prob = torch.softmax(logits, dim=1, dtype=torch.float32)
         depth = torch.sum(prob * hypotheses, dim=1)
+        if self.unseen_pixels == "coarser":  # a pixel that no source sees has nothing to match
+            depth = torch.where(seen, depth, unseen_depth(ctx).to(depth.dtype))
         output = LevelOutput(
-            # a pixel that no source sees has nothing to match: it keeps the coarser estimate
-            depth=torch.where(seen, depth, unseen_depth(ctx).to(depth.dtype)),
+            depth=depth,
             hypotheses=hypotheses.expand(-1, -1, *ctx.size),
             prob=prob,
             logits=logits,
@@ -245,7 +256,9 @@ class PyramidMVSNet(nn.Module):
             levels.append(self._stage(ctx, features.pop()))
         finest = levels[-1]
         seen = finest["seen"]
-        confidence = torch.where(seen, photometric_confidence(finest["prob"]), 0.0)
+        confidence = photometric_confidence(finest["prob"])
+        if self.unseen_pixels == "coarser":
+            confidence = torch.where(seen, confidence, 0.0)
         unseen_fraction = 1.0 - seen.flatten(1).float().mean(1)
         return NetworkOutput(
             depth=finest["depth"], confidence=confidence, levels=levels, unseen_fraction=unseen_fraction

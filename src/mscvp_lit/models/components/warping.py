@@ -6,7 +6,11 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from mscvp_lit.geometry.homography import reference_to_source_projection, source_pixel_coordinates
+from mscvp_lit.geometry.homography import (
+    clamp_outside,
+    reference_to_source_projection,
+    source_pixel_coordinates,
+)
 from mscvp_lit.models.components.precision import full_precision
 
 
@@ -75,6 +79,7 @@ class HomographyWarper(nn.Module):
         num_depth = hypotheses.shape[1]
         with torch.no_grad(), full_precision(src_features.device):
             xy = source_pixel_coordinates(rot, trans, hypotheses.detach(), height, width, (start, stop))
+            xy = clamp_outside(xy, height, width)
             seen = self._reads_image(xy, height, width).flatten(1, 2).any(1).view(batch, stop - start, width)
             grid = torch.stack(
                 (xy[..., 0] / ((width - 1) / 2) - 1, xy[..., 1] / ((height - 1) / 2) - 1), dim=-1
