@@ -343,7 +343,8 @@ def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
     assert writer.evaluator is None and (out / "points" / "scan1.ply").is_file()
     content = json.loads((out / "pointcloud_metrics.json").read_text())
     assert set(content["scans"]["scan1"]) == {"num_views", "num_points"} and content["mean"] == {}
-    assert not any(key.startswith("test/") for key in trainer.callback_metrics)
+    # no point-cloud metric; only the count of views with non-finite depth
+    assert [key for key in trainer.callback_metrics if key.startswith("test/")] == ["test/nonfinite_views"]
     # scans named like DTU scans but no DTU ground truth: fused, not evaluated
     with pytest.warns(UserWarning, match="evaluator dtu without dtu_gt_root"):
         out, trainer, _, _ = run_test(tmp_path / "dtu", scenes, evaluator="dtu", write_previews=False)
