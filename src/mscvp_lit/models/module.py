@@ -3,7 +3,9 @@
 It owns no network logic: the network, the loss, the optimiser and the scheduler are injected
 (Hydra ``_target_`` / ``_partial_``). It logs every loss term, depth metrics per split and level,
 guards against non-finite losses, and returns per-view depth and confidence from ``test_step`` for the
-test-time callback.
+test-time callback. Every stage's normalised entropy and band width are logged in training and
+validation (``<split>/stage<i>/entropy``, ``/band``, ``/band_rel``), with a warning when a stage's mean
+validation entropy is below ``COLLAPSE_ENTROPY`` (a collapsed softmax).
 """
 
 from __future__ import annotations
@@ -18,6 +20,13 @@ import torch
 from torch import Tensor, nn
 
 from mscvp_lit.depth_metrics import PyramidDepthMetrics
+from mscvp_lit.diagnose.stages import (
+    COLLAPSE_ENTROPY,
+    StageAccumulator,
+    StageStatistics,
+    collapsed_stages,
+    stage_statistics,
+)
 from mscvp_lit.models.batch_forward import concatenate_outputs, forward_batch, split_batch
 from mscvp_lit.models.components.unet import BATCHNORM_MODES, batch_statistics
 from mscvp_lit.types import MVSBatch, NetworkOutput, TestStepOutput
@@ -115,6 +124,7 @@ class MVSModule(L.LightningModule):
         self.compiled_modules: list[str] = []
         self.test_views = 0
         self.skipped_batches = 0
+        self.val_stages = StageAccumulator()
 
     # ------------------------------------------------------------------ forward
     def forward(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
@@ -144,7 +154,19 @@ class MVSModule(L.LightningModule):
             key = "train/loss" if name == "total" else f"train/loss_{name}"
             # averaged over processes, so a DDP run logs the loss of its global batch
             self.log(key, value.detach(), prog_bar=name == "total", batch_size=batch_size, sync_dist=True)
+        stats = stage_statistics(output["levels"], batch["depth_min"], batch["depth_max"])
+        self._log_stages("train", stats, batch_size)
         return total
+
+    def _log_stages(self, split: str, stats: list[StageStatistics], batch_size: int) -> None:
+        for index, stage in enumerate(stats):
+            for name in ("entropy", "band", "band_rel"):
+                self.log(
+                    f"{split}/stage{index}/{name}",
+                    float(getattr(stage, name)),
+                    batch_size=batch_size,
+                    sync_dist=split != "train",
+                )
 
     def on_train_epoch_start(self) -> None:
         optimizer = self.optimizers(use_pl_optimizer=False)
@@ -194,9 +216,32 @@ class MVSModule(L.LightningModule):
         self.val_metrics.update(
             output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"]
         )
+        self.val_stages.update(
+            stage_statistics(output["levels"], batch["depth_min"], batch["depth_max"]), batch_size
+        )
 
     def on_validation_epoch_end(self) -> None:
         self._log_metrics(self.val_metrics)
+        stats = self.val_stages.compute()
+        self.val_stages.reset()
+        if not stats:
+            return
+        for index, stage in enumerate(stats):
+            for name in ("entropy", "band", "band_rel"):
+                self.log(f"val/stage{index}/{name}", float(getattr(stage, name)), sync_dist=True)
+        collapsed = collapsed_stages(stats)
+        sanity = self._trainer is not None and self.trainer.sanity_checking
+        if collapsed and not sanity:
+            entropies = ", ".join(f"stage{i} {stats[i].entropy:.4f}" for i in collapsed)
+            warnings.warn(
+                f"step {self.global_step}: the softmax of {entropies} has collapsed (mean validation "
+                f"entropy < {COLLAPSE_ENTROPY} over the whole pass): such a stage passes almost no "
+                "gradient and usually predicts a depth prior; check that the network uses its sources "
+                "(python -m mscvp_lit.diagnose sources) and see experiments/README.md, "
+                '"Learning on real hand-held frames", for a loss that keeps the distributions wide '
+                "(model/loss=scale_free)",
+                stacklevel=1,
+            )
 
     # ------------------------------------------------------------------ test
     def on_test_epoch_start(self) -> None:
