@@ -8,6 +8,9 @@ defaults:
   - paths: default
   - data: synthetic
   - model: mscvp
+  # the data's default loss (conf/model/loss/default_<data>.yaml: the paper's on DTU and the built-in
+  # scenes, scale_free on blendedmvs and mvsnet_folder); model/loss=... picks any other
+  - model/loss: default_${data}
   - trainer: default
   - logger: wandb
   - callbacks: default

@@ -4,9 +4,9 @@ Trains the model of the composed app config (``data=blendedmvs`` on a hold-out s
 overrides) with plain Adam steps, so that every step's loss terms, gradient norm, the normalised
 entropy of every stage's distribution and the width of every stage's band can be logged, and
 validates every ``--val-every`` steps as the app validates (``MVSModule.evaluate``) and with running
-BatchNorm statistics. ``ablate`` evaluates a saved model with the
-true sources, with the sources of another frame (right cameras, wrong images: what is left is the
-network's prior) and with the reference standing in for every source (no parallax).
+BatchNorm statistics. ``ablate`` runs the source-view ablation of ``python -m mscvp_lit.diagnose
+sources`` (true sources, another frame's source images with the right cameras, no parallax) on the
+weights ``train`` saved; for a checkpoint of the app use ``python -m mscvp_lit.diagnose sources``.
 
     python -m mscvp_lit.data.holdout ../shared/data/hololens_mini /tmp/holo_split --scan hololens000 \\
         --val-first 60 --gap 4
@@ -33,7 +33,9 @@ from torch.utils.data import default_collate
 
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
 from mscvp_lit.config import config_dir
-from mscvp_lit.depth_metrics import DepthMetrics, PyramidDepthMetrics
+from mscvp_lit.depth_metrics import DepthMetrics
+from mscvp_lit.diagnose.sources import format_table, run_ablation
+from mscvp_lit.diagnose.stages import stage_statistics
 
 THRESHOLDS = (100.0, 250.0, 500.0)
 
@@ -73,15 +75,10 @@ def validate(module: Any, dataset: Any) -> dict[str, float]:
     return result
 
 
-def stage_statistics(levels: list[Any]) -> dict[str, list[float]]:
-    """Normalised entropy (1 = uniform) and median band width of every stage."""
-    entropy, band = [], []
-    for level in levels:
-        prob, hyps = level["prob"].detach(), level["hypotheses"].detach()
-        nats = -(prob * prob.clamp_min(1e-12).log()).sum(1).mean()
-        entropy.append(round(float(nats / math.log(prob.shape[1])), 3))
-        band.append(round(float((hyps.amax(1) - hyps.amin(1)).median()), 1))
-    return {"entropy": entropy, "band": band}
+def stage_record(output: Any, batch: Any) -> dict[str, list[float]]:
+    """Normalised entropy (1 = uniform) and mean band width of every stage (``mscvp_lit.diagnose``)."""
+    stats = stage_statistics(output["levels"], batch["depth_min"], batch["depth_max"])
+    return {"entropy": [round(s.entropy, 3) for s in stats], "band": [round(s.band, 1) for s in stats]}
 
 
 def train(args: argparse.Namespace) -> None:
@@ -118,7 +115,7 @@ def train(args: argparse.Namespace) -> None:
                 record["grad_norm"] = float(torch.nn.utils.clip_grad_norm_(module.parameters(), math.inf))
                 optimizer.step()
                 if step % args.log_every == 0 or step == 1:
-                    emit({**record, **stage_statistics(output["levels"]), "t": round(time.time() - start, 1)})
+                    emit({**record, **stage_record(output, batch), "t": round(time.time() - start, 1)})
                 if step % args.val_every == 0:
                     emit({"step": step, "val": True, **validate(module, data.val_dataset)})
                 if step >= args.steps:
@@ -129,28 +126,15 @@ def train(args: argparse.Namespace) -> None:
 
 
 def ablate(args: argparse.Namespace) -> None:
+    """``mscvp_lit.diagnose.sources`` on the weights ``train`` saved (a .pt state dict)."""
     torch.set_num_threads(args.threads)
     data, module = build(args)
     module.load_state_dict(torch.load(args.ckpt))
     module.eval()
-    dataset, count = data.val_dataset, len(data.val_dataset)
-    metrics = {
-        name: PyramidDepthMetrics(name, THRESHOLDS) for name in ("sources", "other_sources", "no_parallax")
-    }
-    with torch.no_grad():
-        for index in range(count):
-            batch = default_collate([dataset[index]])
-            other = default_collate([dataset[(index + count // 2) % count]])
-            wrong = dict(batch, images=torch.cat([batch["images"][:, :1], other["images"][:, 1:]], 1))
-            same = dict(batch)
-            for key in ("images", "intrinsics", "extrinsics"):
-                same[key] = batch[key][:, :1].expand_as(batch[key]).clone()
-            for name, inputs in (("sources", batch), ("other_sources", wrong), ("no_parallax", same)):
-                output = module.evaluate(inputs)
-                levels = [level["depth"] for level in output["levels"]]
-                metrics[name].update(output["depth"], levels, batch["depth"], batch["mask"])
-    for metric in metrics.values():
-        print({k: round(v, 3) for k, v in metric.compute().items() if "mae" in k or "thres250" in k})
+    result = run_ablation(module.evaluate, data.val_dataset)
+    print(format_table(result, unit="mm"))
+    if args.json:
+        Path(args.json).write_text(json.dumps(result.to_dict(), indent=2) + "\n")
 
 
 def main() -> None:
@@ -169,6 +153,7 @@ def main() -> None:
         "--out", default="/tmp/runs/probe.jsonl", help="train: JSON-lines log (+ .pt weights)"
     )
     parser.add_argument("--ckpt", help="ablate: weights saved by train")
+    parser.add_argument("--json", help="ablate: also write the result here")
     parser.add_argument(
         "--init",
         help="train: start from these weights (a Lightning checkpoint or a .pt of train), new optimiser",

@@ -75,7 +75,31 @@ def test_model_options_instantiate(tmp_path: Path, net: str, loss: str) -> None:
     cfg = compose_app([f"model/net={net}", f"model/loss={loss}"], tmp_path)
     module = hydra.utils.instantiate(cfg.model)
     assert sum(p.numel() for p in module.net.parameters()) > 0
-    assert type(module.loss_fn).__name__.lower().startswith(loss[:3])
+    # default_<data> names the loss a data option trains with (paper or scale_free)
+    expected = {"default_dtu": "pap", "default_synthetic": "pap"}.get(loss, loss)
+    expected = {"default_blendedmvs": "sca", "default_mvsnet_folder": "sca"}.get(expected, expected)
+    assert type(module.loss_fn).__name__.lower().startswith(expected[:3])
+
+
+@pytest.mark.parametrize(
+    ("data", "loss"),
+    [
+        ("dtu", "PaperLoss"),
+        ("synthetic", "PaperLoss"),
+        ("blendedmvs", "ScaleFreeLoss"),
+        ("mvsnet_folder", "ScaleFreeLoss"),
+    ],
+)
+def test_each_data_option_has_a_default_loss(tmp_path: Path, data: str, loss: str) -> None:
+    cfg = compose_app([f"data={data}", f"data.root={tmp_path}"], tmp_path)
+    assert cfg.model.loss._target_ == f"mscvp_lit.losses.{loss}"
+    # the command line still picks any loss
+    picked = compose_app([f"data={data}", f"data.root={tmp_path}", "model/loss=cvp"], tmp_path)
+    assert picked.model.loss._target_ == "mscvp_lit.losses.CVPLoss"
+
+
+def test_every_data_option_has_a_default_loss_file() -> None:
+    assert {f"default_{d}" for d in _options("data")} <= set(_options("model/loss"))
 
 
 @pytest.mark.parametrize("compile_option", ["true", "{mode: max-autotune}"])

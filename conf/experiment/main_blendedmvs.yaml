@@ -11,6 +11,8 @@
 defaults:
   - /protocol/levels: released
   - override /data: blendedmvs
+  # the paper's loss, as the paper trains (data=blendedmvs alone defaults to model/loss=scale_free)
+  - override /model/loss: paper
   - override /trainer: default
   - override /callbacks: default
 

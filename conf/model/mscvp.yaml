@@ -1,8 +1,8 @@
-# The LightningModule; the network and the loss are sub-groups (model/net, model/loss).
+# The LightningModule; the network and the loss are sub-groups (model/net, model/loss). The loss is
+# chosen in main.yaml by the data (model/loss=default_<data>), so that it can follow the data.
 # Optimiser defaults: SPEC section 5 (Adam 1e-3, lr x0.5 at epochs 10, 12, 14, 20).
 defaults:
   - net: mscvp
-  - loss: paper
   - _self_
 
 _target_: mscvp_lit.models.module.MVSModule

@@ -1,7 +1,9 @@
-"""Training losses: the recipes (``CVPLoss``, ``ReleasedLoss``, ``PaperLoss``) and their terms."""
+"""Training losses: the recipes (``CVPLoss``, ``ReleasedLoss``, ``PaperLoss``, ``ScaleFreeLoss``) and
+their terms."""
 
 from mscvp_lit.losses.levels import downsample_gt, resolve_level_weights
 from mscvp_lit.losses.recipes import CVPLoss, MVSLoss, NonFiniteLossWarning, PaperLoss, ReleasedLoss
+from mscvp_lit.losses.scale_free import ScaleFreeLoss
 from mscvp_lit.losses.terms import (
     confidence_loss,
     confidence_loss_released,
@@ -19,6 +21,7 @@ __all__ = [
     "NonFiniteLossWarning",
     "PaperLoss",
     "ReleasedLoss",
+    "ScaleFreeLoss",
     "confidence_loss",
     "confidence_loss_released",
     "downsample_gt",

@@ -1,0 +1,3 @@
+# The loss a run on data=dtu trains with unless model/loss=... says otherwise: the paper's (eq. 6).
+defaults:
+  - paper
