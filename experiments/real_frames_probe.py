@@ -13,7 +13,8 @@ weights ``train`` saved; for a checkpoint of the app use ``python -m mscvp_lit.d
     python experiments/real_frames_probe.py train --out /tmp/runs/after.jsonl --steps 300
     python experiments/real_frames_probe.py ablate --ckpt /tmp/runs/after.pt
 
-Extra arguments are Hydra overrides of the app config (e.g. ``model.loss.focal_gamma=50``).
+Extra arguments are Hydra overrides of the app config (e.g. ``model/loss=paper
+model.loss.focal_gamma=50``; data=blendedmvs trains with its default, ``model/loss=scale_free``).
 """
 
 from __future__ import annotations

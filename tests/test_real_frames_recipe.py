@@ -1,0 +1,50 @@
+"""The real-data default (model/loss=scale_free) against the paper's loss on held-out real hand-held
+frames (../shared/data/hololens_mini): the paper's loss collapses a stage's softmax, the scale-free
+loss keeps every stage's distribution wide and ends with a lower validation error
+(experiments/README.md, "Learning on real hand-held frames")."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from helpers import read_metrics, run_cli
+from mscvp_lit.data.holdout import main as holdout_main
+
+STEPS = 150
+
+
+def _train(root: Path, run_dir: Path, *overrides: str) -> dict[str, Any]:
+    result = run_cli(
+        "data=blendedmvs",
+        f"data.root={root}",
+        "data.train_resize=[64,96]",
+        "data.batch_size=1",
+        "data.num_workers=0",
+        f"+trainer.max_steps={STEPS}",
+        "trainer.check_val_every_n_epoch=null",
+        f"+trainer.val_check_interval={STEPS}",
+        "test=false",
+        "logger=csv",
+        f"hydra.run.dir={run_dir}",
+        *overrides,
+        timeout=3600,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return read_metrics(run_dir)["metrics"]
+
+
+@pytest.mark.slow
+def test_scale_free_keeps_every_stage_wide_and_beats_the_paper_loss(shared_dir: Path, tmp_path: Path) -> None:
+    root = tmp_path / "split"
+    holdout_main(
+        [str(shared_dir / "data" / "hololens_mini"), str(root), "--scan", "hololens000", "--val-first", "60", "--gap", "4"]
+    )
+    scale_free = _train(root, tmp_path / "scale_free")  # the data's default loss
+    paper = _train(root, tmp_path / "paper", "model/loss=paper")
+    stages = range(3)
+    assert min(scale_free[f"val/stage{i}/entropy"] for i in stages) > 0.05, scale_free
+    assert min(paper[f"val/stage{i}/entropy"] for i in stages) < 0.05, paper
+    assert scale_free["val/mae"] < paper["val/mae"]
