@@ -40,7 +40,16 @@ def _train(root: Path, run_dir: Path, *overrides: str) -> dict[str, Any]:
 def test_scale_free_keeps_every_stage_wide_and_beats_the_paper_loss(shared_dir: Path, tmp_path: Path) -> None:
     root = tmp_path / "split"
     holdout_main(
-        [str(shared_dir / "data" / "hololens_mini"), str(root), "--scan", "hololens000", "--val-first", "60", "--gap", "4"]
+        [
+            str(shared_dir / "data" / "hololens_mini"),
+            str(root),
+            "--scan",
+            "hololens000",
+            "--val-first",
+            "60",
+            "--gap",
+            "4",
+        ]
     )
     scale_free = _train(root, tmp_path / "scale_free")  # the data's default loss
     paper = _train(root, tmp_path / "paper", "model/loss=paper")
