@@ -79,10 +79,14 @@ def make_scene(seed: int = 0) -> dict:
     }
 
 
-def restated_fusibile(scene: dict, conf_threshold, disp_threshold, min_views, shared_intrinsics):
-    """fusibile's rule, pixel by pixel in float64 Python (the test's independent statement of it).
+def restated_fusibile(
+    scene: dict, conf_threshold, disp_threshold, min_views, shared_intrinsics, image_rows=None
+):
+    """fusibile's rule, pixel by pixel in float64 Python (the test's independent statement of it), over
+    the depth maps' own rows (``image_rows`` None; taller images: test_image_rows_...).
 
     Returns kept [V,H,W] bool, points [N,3], colors [N,3] (reference-major, row-major order)."""
+    assert image_rows is None
     depths = np.where(scene["confidences"] >= conf_threshold, scene["depths"], 0).astype(np.float64)
     images = scene["images"].astype(np.float64)
     num_views, height, width = depths.shape
@@ -211,6 +215,7 @@ def test_preset_values_and_explicit_overrides(scene: dict) -> None:
         "disp_threshold": 0.13,
         "min_views": 3,
         "shared_intrinsics": True,
+        "image_rows": None,
     }
     explicit = run_preset(scene, conf_threshold=0.8, disp_threshold=0.13, min_views=3)
     np.testing.assert_array_equal(explicit[0], run_preset(scene)[0])
@@ -220,6 +225,27 @@ def test_preset_values_and_explicit_overrides(scene: dict) -> None:
         **scene, pairs=[[j for j in range(5) if j != i] for i in range(5)], preset="mvsnet", min_views=2
     )
     assert 0 < len(geometric[0]) < len(looser[0])
+
+
+def test_image_rows_repeat_the_last_depth_row_as_fusibile_reads_taller_images(scene: dict) -> None:
+    """image_rows: the released depthfusion.py hands fusibile 1600x1200 images with 1600x1184 depth maps;
+    the rows below the depth map read its last row (clamped texture), as references and as sources."""
+    extra = 3
+    taller = {
+        key: np.concatenate([value, np.repeat(value[:, -1:], extra, axis=1)], axis=1)
+        if key in ("depths", "confidences", "images")
+        else value
+        for key, value in scene.items()
+    }
+    expected = fuse(**taller, pairs=None, preset="fusibile")
+    got = fuse(**scene, pairs=None, preset="fusibile", image_rows=HEIGHT + extra)
+    np.testing.assert_array_equal(got[0], expected[0])
+    np.testing.assert_array_equal(got[1], expected[1])
+    assert len(got[0]) > len(run_preset(scene)[0])  # the repeated rows add points
+    with pytest.raises(ValueError, match="image_rows 20 is less than the depth maps' 24 rows"):
+        fuse(**scene, pairs=None, preset="fusibile", image_rows=20)
+    with pytest.raises(ValueError, match="image_rows must be a positive integer"):
+        fuse(**scene, pairs=None, preset="fusibile", image_rows=0)
 
 
 def test_cpu_results_are_deterministic(scene: dict) -> None:

@@ -272,7 +272,7 @@ def test_resolve_level_weights_needs_one_weight_per_level() -> None:
 
 def test_cvp_loss_matches_direct_computation() -> None:
     case = make_case(auf_stage=None)
-    terms = CVPLoss()(case["output"], case["depth_gt"], case["mask"])
+    terms = CVPLoss(gt_pyramid="nearest")(case["output"], case["depth_gt"], case["mask"])
     expected_total = 0.0
     levels = case["output"]["levels"]
     for i, level in enumerate(levels):
@@ -292,7 +292,7 @@ def test_cvp_loss_matches_direct_computation() -> None:
 
 
 def _direct_code_loss(case: dict, gamma: float) -> dict[str, torch.Tensor]:
-    """The released recipe written out from its definition (SPEC section 4-5)."""
+    """The released recipe written out from its definition (paper "Loss Function"; train_final.py)."""
     levels, depth_gt, mask = case["output"]["levels"], case["depth_gt"], case["mask"]
     weights = [0.5, 1.0, 2.0]  # coarsest first
     result: dict[str, torch.Tensor] = {}
@@ -324,7 +324,9 @@ def _direct_code_loss(case: dict, gamma: float) -> dict[str, torch.Tensor]:
 @pytest.mark.parametrize("gamma", [0.0, 5.0, 50.0])
 def test_code_loss_matches_direct_computation(gamma: float) -> None:
     case = make_case(band_halfwidth=40.0)
-    terms = ReleasedLoss(focal_gamma=gamma)(case["output"], case["depth_gt"], case["mask"])
+    terms = ReleasedLoss(focal_gamma=gamma, gt_pyramid="nearest")(
+        case["output"], case["depth_gt"], case["mask"]
+    )
     expected = _direct_code_loss(case, gamma)
     assert set(terms) == set(expected)
     for name, value in expected.items():
@@ -549,7 +551,11 @@ def test_code_loss_reproduces_official_terms_from_stored_outputs(mscvp_train_fix
         "confidence": torch.zeros_like(depth_gt),
         "levels": levels[::-1],  # the official lists are finest first, the project's coarsest first
     }
-    terms = {official_term_name(k, 3): v for k, v in ReleasedLoss()(output, depth_gt, mask).items()}
+    # the fixture's ground-truth levels are strided slices of level 0 (checked above): nearest
+    terms = {
+        official_term_name(k, 3): v
+        for k, v in ReleasedLoss(gt_pyramid="nearest")(output, depth_gt, mask).items()
+    }
     official = fx["loss_terms"]
     for name in ("level0_sl1", "level1_sl1", "level2_sl1", "level1_confidence"):
         assert terms[name].item() == pytest.approx(official[name], rel=1e-5), name
@@ -613,8 +619,8 @@ def test_cvp_loss_reproduces_the_official_cvp_training_loss() -> None:
         "confidence": torch.zeros_like(depth_est[0]),
         "levels": levels[::-1],  # coarsest first
     }
-    depth_gt = fx["depth_gt_list"][0]
-    terms = CVPLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
+    depth_gt = fx["depth_gt_list"][0]  # its finer levels are strided slices of it: nearest
+    terms = CVPLoss(gt_pyramid="nearest")(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
     assert set(terms) == {"total", "stage0_sl1", "stage1_sl1"}
     terms = {official_term_name(k, 2): v for k, v in terms.items()}
     for name, value in fx["loss_terms"].items():
@@ -669,7 +675,7 @@ def test_code_loss_replays_the_official_training_loss(mscvp_train_fixture: dict)
         inputs["depth_max"],
     )
     depth_gt = mscvp_train_fixture["depth_gt_list"][0]
-    terms = ReleasedLoss()(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
+    terms = ReleasedLoss(gt_pyramid="nearest")(output, depth_gt, torch.ones_like(depth_gt, dtype=torch.bool))
     terms = {official_term_name(k, 3): v for k, v in terms.items()}
     assert terms["total"].item() == pytest.approx(mscvp_train_fixture["loss"].item(), rel=1e-5)
     for name in ("level0_sl1", "level1_focal", "level1_sl1", "level1_confidence", "level2_sl1"):

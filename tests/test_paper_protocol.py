@@ -5,14 +5,22 @@ the AUF constants. The expected values are written out here from the paper, not 
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
 import hydra
+import numpy as np
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
+from PIL import Image
+
+from mscvp_lit.data.transforms import ViewTransform
+from mscvp_lit.fusion import fusion_preset
+from mscvp_lit.geometry.cameras import level_intrinsics
 
 REPO = Path(__file__).resolve().parents[1]
 CONF_DIR = REPO / "conf"
@@ -149,3 +157,170 @@ def test_official_networks_evaluate_as_the_released_eval_script(net: str) -> Non
     assert module.test_batchnorm == "batch"  # eval.py never calls model.eval()
     override = hydra.utils.instantiate(_compose(f"model/net={net}", "model.test_batchnorm=running").model)
     assert override.test_batchnorm == "running"
+
+
+# ---------------------------------------------------------------------------------------------------
+# Differences between the paper, the released code and the project, one default each (the entries of
+# experiments/README.md, "Interpretations"). Released: SibylGao/MSCVP-MVSNet at c451fef.
+
+
+def _holey_depth() -> np.ndarray:
+    """A 256x320 DTU-like depth map [H,W] float32 (mm) with holes (0) of several shapes."""
+    rng = np.random.default_rng(3)
+    ys, xs = np.mgrid[0:256, 0:320].astype(np.float32)
+    depth = 600.0 + 0.8 * xs + 0.5 * ys + rng.normal(0.0, 2.0, (256, 320)).astype(np.float32)
+    depth[40:95, 60:150] = 0.0  # a large hole
+    depth[:, :9] = 0.0  # a border without ground truth
+    depth[180:, 230:] = 0.0
+    depth[rng.random((256, 320)) < 0.03] = 0.0  # scattered missing pixels
+    depth[120:180, 200:260] += 300.0  # a depth edge
+    return depth.astype(np.float32)
+
+
+def _released_pyramid(depth: np.ndarray, levels: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The released dtu_satge3_jiayu.py rule restated: PIL bicubic resize to floor(size / 2^i), keep > 0."""
+    image = Image.fromarray(depth)
+    out = []
+    for scale in range(1, levels):
+        width, height = (np.array(image.size) / 2**scale).astype(int)
+        down = np.array(image.resize((int(width), int(height)), Image.BICUBIC))
+        out.append((down, down > 0))
+    return out
+
+
+def test_item1_released_ground_truth_pyramid_is_bicubic_and_positive() -> None:
+    depth = _holey_depth()
+    loss = hydra.utils.instantiate(_compose("model/loss=released").model.loss)
+    assert loss.gt_pyramid == "bicubic"
+    sizes = [(64, 80), (128, 160), (256, 320)]  # coarsest first, as the network's levels
+    levels = [{"depth": torch.zeros(1, *size)} for size in sizes]
+    depth_t = torch.from_numpy(depth)[None]
+    got = loss.level_ground_truth(levels, depth_t, depth_t > 0)
+    expected = _released_pyramid(depth, 3)[::-1]  # coarsest first
+    for (gt, valid), (ref_depth, ref_valid) in zip(got[:2], expected):
+        assert torch.equal(valid[0], torch.from_numpy(ref_valid))
+        np.testing.assert_allclose(gt[0][valid[0]].numpy(), ref_depth[ref_valid], rtol=0, atol=2e-3)
+    assert torch.equal(got[2][0], depth_t) and torch.equal(got[2][1], depth_t > 0)
+    # the paper recipe samples (nearest): on this map the two rules give targets > 10 mm apart
+    paper = hydra.utils.instantiate(_compose().model.loss)
+    assert paper.gt_pyramid == "nearest"
+    near_gt, near_valid = paper.level_ground_truth(levels, depth_t, depth_t > 0)[0]
+    both = near_valid & got[0][1]
+    assert float(((near_gt - got[0][0]).abs()[both] > 10.0).float().mean()) > 0.01
+    assert hydra.utils.instantiate(_compose("model/loss=cvp").model.loss).gt_pyramid == "bicubic"
+
+
+@pytest.mark.parametrize(("net", "interval"), [("mscvp", None), ("cvp", None), ("mscvp_official", 6.8085)])
+def test_item2_dhs3_training_interval(net: str, interval: float | None) -> None:
+    """Paper: DHS3 is parameter-free (the geometric interval); the released training: 6.8085 mm."""
+    plan = hydra.utils.instantiate(_compose(f"model/net={net}").model.net).plan
+    assert plan.entry(2).strategy.train_interval == interval
+
+
+def test_item3_stage2_counts_differ_between_table2_and_table3_and_swap_with_one_override() -> None:
+    def stage2(*overrides: str) -> int:
+        return hydra.utils.instantiate(_compose(*overrides).model.net).plan.entry(1).num_hypotheses
+
+    assert stage2("experiment=strategy_dhs1_dhs3") == 32
+    assert stage2("experiment=ablation_cvp") == stage2("experiment=ablation_u2net") == 8
+    assert stage2("experiment=ablation_cvp", "model/net/plan=dhs1_dhs3") == 32
+    assert stage2("experiment=strategy_dhs1_dhs3", "model/net/plan=cvp") == 8
+
+
+def test_item4_auf_squared_reading_is_a_switch() -> None:
+    head = hydra.utils.instantiate(_compose("model/net/auf=paper_squared").model.net).auf
+    assert head.alpha_c.item() == pytest.approx(13.0**0.5) and head.beta_c.item() == pytest.approx(3.0)
+    assert hydra.utils.instantiate(_compose().model.net).auf.alpha_c.item() == 13.0
+
+
+@pytest.mark.parametrize("loss", ["paper", "released", "cvp"])
+def test_item5_regression_is_smooth_l1_by_default_and_l1_on_request(loss: str) -> None:
+    assert hydra.utils.instantiate(_compose(f"model/loss={loss}").model.loss).regression == "smooth_l1"
+    recipe = hydra.utils.instantiate(
+        _compose(
+            f"model/loss={loss}", "model.loss.regression=l1", "model.loss.level_weights=[1.0]"
+        ).model.loss
+    )
+    est = torch.tensor([[[500.0, 600.0], [700.0, 800.4]]], dtype=torch.float64)
+    gt = torch.tensor([[[503.0, 600.5], [0.0, 800.0]]], dtype=torch.float64)
+    valid = gt > 450
+    terms = recipe({"levels": [{"depth": est}]}, gt, valid)  # type: ignore[arg-type]
+    assert terms["stage0_sl1"].item() == pytest.approx((3.0 + 0.5 + 0.4) / 3, rel=1e-6)
+
+
+def test_item6_dhs2_band_is_the_released_form() -> None:
+    """Released: (gamma + 1) * 1.5 * std + beta, gamma = beta = 0 at the start (paper eq. 2: alpha, beta
+    learned, initialised 0); clamped inside the depth range except in the faithful network."""
+    paper = hydra.utils.instantiate(_compose().model.net).plan.entry(1).strategy
+    official = hydra.utils.instantiate(_compose("model/net=mscvp_official").model.net).plan.entry(1).strategy
+    for strategy in (paper, official):
+        assert (strategy.name, strategy.lam, strategy.gamma.item(), strategy.beta.item()) == (
+            "dhs2",
+            1.5,
+            0.0,
+            0.0,
+        )
+    assert paper.keep_valid and not official.keep_valid
+
+
+@pytest.mark.parametrize("net", ["mscvp_official", "cvp_official", "mscvp"])
+def test_item7_dtu_runs_fuse_with_fusibile(net: str) -> None:
+    """Both released pipelines (fusion/fusion.sh) and the paper fuse DTU with fusibile 0.8 / 0.13 / 3."""
+    cfg = _compose("data=dtu", f"model/net={net}")
+    assert cfg.callbacks.test_export.fusion == "fusibile"
+    assert cfg.callbacks.test_export.fusion_overrides is None
+    settings = fusion_preset("fusibile")
+    assert (settings.conf_threshold, settings.disp_threshold, settings.min_views) == (0.8, 0.13, 3)
+
+
+def test_item8_fusibile_fuses_the_depth_maps_rows_by_default() -> None:
+    assert fusion_preset("fusibile").image_rows is None  # the released depthfusion.py: 1200 (image_rows=1200)
+    assert _compose("experiment=main_dtu").callbacks.test_export.fusion_overrides is None
+
+
+def test_item9_intrinsics_follow_the_released_scale_rule_by_default() -> None:
+    cfg = _compose("experiment=main_dtu")
+    assert cfg.data.intrinsics_convention == "scale" and cfg.model.net.level_intrinsics == "scale"
+    assert _compose("model/net=mscvp_official").model.net.level_intrinsics == "scale"
+    k = np.array([[100.0, 0.0, 80.0], [0.0, 100.0, 64.0], [0.0, 0.0, 1.0]])
+    up = {
+        c: ViewTransform.create([256, 320], None, interpolation="nearest", intrinsics_convention=c)
+        for c in ("scale", "pixel_centres")
+    }
+    assert up["scale"].intrinsics(k, 128, 160)[0, 2] == 160.0
+    assert up["pixel_centres"].intrinsics(k, 128, 160)[0, 2] == 160.5  # 2c + 0.5
+    kt = torch.from_numpy(k)
+    assert level_intrinsics(kt, 256, 128)[0, 2].item() == 40.0
+    assert level_intrinsics(kt, 256, 128, "pixel_centres")[0, 2].item() == 39.75  # c/2 - 0.25
+    assert level_intrinsics(kt, 256, 64, "pixel_centres")[1, 2].item() == 64.0 / 4 - 0.375
+
+
+def test_item10_paper_recipe_trains_forty_epochs_from_scratch() -> None:
+    """The released model comes from a restarted run (train.sh --loadckpt model_000039.ckpt, a fresh
+    schedule); the paper recipe trains 40 epochs from scratch; init_from=<ckpt> reproduces a restart."""
+    cfg = _compose("experiment=main_dtu")
+    assert cfg.init_from is None and cfg.ckpt_path is None and cfg.trainer.max_epochs == 40
+    assert list(cfg.model.scheduler.milestones) == [10, 12, 14, 20]
+
+
+def test_item11_training_images_are_the_160x128_set_upsampled_by_nearest() -> None:
+    cfg = _compose("experiment=main_dtu")
+    assert list(cfg.data.train_resize) == [256, 320] and cfg.data.image_interpolation == "nearest"
+
+
+@pytest.mark.parametrize(("loss", "gamma"), [("paper", 5.0), ("released", 50.0)])
+def test_item12_focal_gamma(loss: str, gamma: float) -> None:
+    assert _compose(f"model/loss={loss}").model.loss.focal_gamma == gamma
+
+
+def test_item13_no_reference_to_a_document_outside_the_repository() -> None:
+    pattern = re.compile(r"SPEC (section|\d)")
+    hits = [
+        str(path.relative_to(REPO))
+        for folder in ("conf", "src", "tests", "experiments", "bench")
+        for path in (REPO / folder).rglob("*")
+        if path.suffix in (".py", ".yaml", ".md") and pattern.search(path.read_text())
+    ]
+    hits += ["README.md"] if pattern.search((REPO / "README.md").read_text()) else []
+    assert hits == []
+    assert "6 (7)" not in (REPO / "experiments" / "README.md").read_text()

@@ -1,5 +1,5 @@
 # The LightningModule; the network and the loss are sub-groups (model/net, model/loss).
-# Optimiser defaults: SPEC section 5 (Adam 1e-3, lr x0.5 at epochs 10, 12, 14, 20).
+# Optimiser defaults: the paper's "Implementation details" (Adam 1e-3, lr x0.5 at epochs 10, 12, 14, 20).
 defaults:
   - net: mscvp
   - loss: paper

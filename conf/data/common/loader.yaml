@@ -18,6 +18,10 @@ test_resize: null
 test_crop: null
 crop_mode: top_left
 image_interpolation: area
+# how K follows a resize: scale (rows 0-1 x the size ratio, the released loaders': the DTU x2 nearest
+# upsampling gets 2c) | pixel_centres (c' = s (c + 0.5) - 0.5, exact for integer pixel centres: 2c + 0.5).
+# experiments/README.md, "Interpretations", has the measurement behind the default.
+intrinsics_convention: scale
 depth_num_planes: 256
 # error: stop with the file named; skip: leave out the samples that need that file, with a warning
 on_bad_sample: error

@@ -1,6 +1,7 @@
 # @package _global_
 # The paper's DTU protocol, shared by every DTU row of Tables 1-4 (paper "Implementation details",
-# SPEC sections 5-7). The rows themselves only swap network components on top of it.
+# "Post processing and Metrics"; experiments/README.md, "Interpretations"). The rows themselves only
+# swap network components on top of it.
 #
 # Training: DTU training set (CVP-MVSNet "dtu-train-128") upsampled x2 to 320x256, 1 reference + 2
 #   source views, 40 epochs, Adam 1e-3 halved at epochs 10/12/14/20 (model/mscvp.yaml defaults).

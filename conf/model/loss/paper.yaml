@@ -27,3 +27,10 @@ min_sigma: 1.0e-3
 min_sigma_intervals: 1.0
 # valid ground truth: mask & depth > min_depth
 min_depth: 0.0
+# ground truth at each level's size: nearest samples (the paper says nothing; nearest never mixes a
+# hole's zeros into a target) | bicubic (the released rule: PIL bicubic, keep > 0; model/loss=released)
+gt_pyramid: nearest
+# regression term of eq. 6: smooth_l1 (the released code's and CVP-MVSNet's; equal to L1 - 0.5 wherever
+# the error exceeds 1 mm) | l1 (the paper's L1 norm, per-pixel mean) | l1_sum (eq. 8 as printed, a sum
+# over pixels, which dwarfs lambda_SF and lambda_C). experiments/README.md, "Interpretations".
+regression: smooth_l1

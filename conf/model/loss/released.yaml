@@ -12,3 +12,7 @@ lambda_regression_auf: 1.0
 lambda_confidence: 80.0
 # valid ground truth: mask & depth > 0
 min_depth: 0.0
+# the released dataset resizes the ground truth per level with PIL bicubic and keeps what is > 0
+gt_pyramid: bicubic
+# train_final.py: --loss_function sl1 (its default)
+regression: smooth_l1

@@ -17,3 +17,6 @@ num_levels: 3
 # "Evaluation BatchNorm", has the measurements behind this default)
 eval_num_levels: null
 eval_batchnorm: batch
+# K of each pyramid level: scale (rows 0-1 / the size ratio, the released rule) | pixel_centres
+# (c/2 - 0.25 per halving, exact for the warper's integer pixel centres; experiments/README.md)
+level_intrinsics: scale

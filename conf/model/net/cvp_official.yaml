@@ -16,3 +16,5 @@ num_levels: 3
 # otherwise: 5 pyramid levels (nscale 5) and batch-statistics BatchNorm (eval.py never calls model.eval())
 eval_num_levels: 5
 eval_batchnorm: batch
+# K of each pyramid level: rows 0-1 / the size ratio, as the released code (no half-pixel shift)
+level_intrinsics: scale

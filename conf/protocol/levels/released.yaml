@@ -1,5 +1,5 @@
 # @package _global_
-# How many pyramid levels the paper's protocol runs: the released reading (the default; SPEC section 1).
+# How many pyramid levels the paper's protocol runs: the released reading (the default; experiments/README.md, "Interpretations", "Pyramid levels").
 # The paper's L is the number of pyramid levels the network runs, as the released scripts' nscale:
 # "we train 3 different layers", three loss weights omega^1..omega^3 = (0.5, 1, 2), D^1..D^3 for three
 # stages, "L=3 in training, L=5 for evaluation", Table 4's Levels_E 6/5/4/3; train.sh trains nscale=3,

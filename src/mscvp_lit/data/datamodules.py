@@ -51,6 +51,8 @@ class MVSDataModule(L.LightningDataModule):
         {train,val,test}_resize: [H, W] to resize every view to, or None.
         {train,val,test}_crop: [H, W] to crop (after the resize) at ``crop_mode`` (top_left | center).
         image_interpolation: nearest | linear | area | cubic (depth maps always use nearest).
+        intrinsics_convention: how K follows a resize, ``scale`` (rows 0-1 x the size ratio, the
+            released loaders') | ``pixel_centres`` (``data.transforms``).
         depth_num_planes: depth_max = depth_min + planes * interval for DTU 2-number depth lines.
         on_bad_sample: error | skip (skip warns and drops the samples that need a broken file).
         validate: quick | full (how deeply files are checked at setup).
@@ -78,6 +80,7 @@ class MVSDataModule(L.LightningDataModule):
         test_crop: Sequence[int] | None = None,
         crop_mode: str = "top_left",
         image_interpolation: str = "linear",
+        intrinsics_convention: str = "scale",
         depth_num_planes: int = DTU_NUM_DEPTH_PLANES,
         on_bad_sample: OnBadSample = "error",
         validate: Validation = "full",
@@ -100,7 +103,7 @@ class MVSDataModule(L.LightningDataModule):
         self.persistent_workers = persistent_workers
         self.num_views = {"train": int(train_views), "val": int(val_views), "test": int(test_views)}
         self.transforms = {
-            split: ViewTransform.create(resize, crop, crop_mode, image_interpolation)
+            split: ViewTransform.create(resize, crop, crop_mode, image_interpolation, intrinsics_convention)
             for split, resize, crop in (
                 ("train", train_resize, train_crop),
                 ("val", val_resize, val_crop),

@@ -1,7 +1,10 @@
 """Resize and crop of one view that keep its intrinsics consistent with the pixels.
 
-Resize to (H', W') scales K rows 0-1 by (W'/W, H'/H): ``K' = diag(sx, sy, 1) K`` (the cv2 area/nearest-
-exact resampling is centre-aligned; for the nearest x2 upsampling of the DTU training set it is exact).
+Resize to (H', W') scales K rows 0-1 by (W'/W, H'/H): ``K' = diag(sx, sy, 1) K`` (``intrinsics="scale"``,
+the released loaders' rule). The cv2 resampling is centre-aligned, so with integer pixel coordinates at
+pixel centres (the warper's convention) the exact K also moves the principal point, c' = s (c + 0.5) - 0.5:
+for the nearest x2 upsampling of the DTU training set 2c + 0.5, half a pixel from 2c
+(``intrinsics="pixel_centres"``).
 A crop with top-left corner (x0, y0) subtracts (x0, y0) from the principal point; a top-left crop leaves
 K unchanged. Depth maps are resized by nearest neighbour, so depths are never blended across edges.
 """
@@ -13,6 +16,8 @@ from typing import Literal
 
 import cv2
 import numpy as np
+
+from mscvp_lit.geometry.cameras import check_intrinsics_convention
 
 CropMode = Literal["top_left", "center"]
 
@@ -44,6 +49,7 @@ class ViewTransform:
     crop: tuple[int, int] | None = None
     crop_mode: CropMode = "top_left"
     interpolation: str = "linear"
+    intrinsics_convention: str = "scale"
 
     @classmethod
     def create(
@@ -52,13 +58,21 @@ class ViewTransform:
         crop: object = None,
         crop_mode: str = "top_left",
         interpolation: str = "linear",
+        intrinsics_convention: str = "scale",
     ) -> ViewTransform:
         """Build from config values (lists or None), validating them."""
+        check_intrinsics_convention(intrinsics_convention)
         if crop_mode not in ("top_left", "center"):
             raise ValueError(f"crop_mode must be 'top_left' or 'center', got {crop_mode!r}")
         if interpolation not in INTERPOLATIONS:
             raise ValueError(f"interpolation must be one of {sorted(INTERPOLATIONS)}, got {interpolation!r}")
-        return cls(_size(resize, "resize"), _size(crop, "crop"), crop_mode, interpolation)  # type: ignore[arg-type]
+        return cls(
+            _size(resize, "resize"),
+            _size(crop, "crop"),
+            crop_mode,  # type: ignore[arg-type]
+            interpolation,
+            intrinsics_convention,
+        )
 
     def output_size(self, height: int, width: int) -> tuple[int, int]:
         """Size after the transform of an input of (height, width); ValueError when the crop does not fit."""
@@ -81,8 +95,12 @@ class ViewTransform:
         """K [3, 3] of an input of (height, width) after the transform."""
         k = np.array(intrinsic, dtype=np.float64, copy=True)
         if self.resize is not None:
-            k[0] *= self.resize[1] / width
-            k[1] *= self.resize[0] / height
+            sx, sy = self.resize[1] / width, self.resize[0] / height
+            k[0] *= sx
+            k[1] *= sy
+            if self.intrinsics_convention == "pixel_centres":
+                k[0, 2] += 0.5 * (sx - 1) * k[2, 2]
+                k[1, 2] += 0.5 * (sy - 1) * k[2, 2]
             height, width = self.resize
         y0, x0 = self._crop_origin(height, width)
         k[0, 2] -= x0

@@ -32,6 +32,7 @@ def fuse(
     min_views: int | Sequence[int] | None = None,
     disp_threshold: float | None = None,
     shared_intrinsics: bool | None = None,
+    image_rows: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Fuse per-view depth maps into one coloured point cloud with the method and thresholds of ``preset``.
 
@@ -43,10 +44,10 @@ def fuse(
         images: [V,H,W,3] uint8 RGB or None (then all points are grey 128).
         preset: a name of ``FUSION_PRESETS`` (``cvp``, ``mvsnet``, ``dynamic``: geometric consistency,
             ``consistency.py``; ``fusibile``: Gipuma's fusibile rule, ``fusibile.py``).
-        conf_threshold, reproj_px, rel_depth, min_views, disp_threshold, shared_intrinsics: override the
+        conf_threshold, reproj_px, rel_depth, min_views, disp_threshold, shared_intrinsics, image_rows: override the
             preset's value when given; a setting the preset's method lacks is an error (geometric:
             conf_threshold, reproj_px, rel_depth, min_views; fusibile: conf_threshold, disp_threshold,
-            min_views, shared_intrinsics).
+            min_views, shared_intrinsics, image_rows).
     Returns:
         points [N,3] float32 world coordinates, colors [N,3] uint8 (numpy). Work runs on the device of
         ``depths`` (a CUDA tensor fuses on that GPU).
@@ -59,6 +60,7 @@ def fuse(
         min_views=min_views,
         disp_threshold=disp_threshold,
         shared_intrinsics=shared_intrinsics,
+        image_rows=image_rows,
     )
     inputs = prepare_inputs(depths, confidences, intrinsics, extrinsics, images)
     num_views = inputs.depths.shape[0]

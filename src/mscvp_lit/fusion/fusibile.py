@@ -46,6 +46,12 @@ What differs, and why:
   can differ in the last float32 digits and a pixel exactly at a threshold can flip.
 - The probability filter keeps probability >= threshold (MVSNet's ``depth[prob < t] = 0``); the
   geometric presets keep confidence > threshold.
+- Taller images (``image_rows``): the released ``depthfusion.py`` hands fusibile the uncropped 1600x1200
+  DTU images with 1600x1184 depth maps. fusibile sizes its loops and inside-image tests by the images
+  and samples depth through a texture (``cudaAddressModeWrap`` with unnormalised coordinates, which CUDA
+  treats as clamping), so rows 1184-1199 read row 1183's depth, as references and as sources. With
+  ``image_rows`` the filtered depth maps are extended by repeating their last row; the images here are
+  the cropped ones, so the extra rows' colours repeat the last image row too (colour only).
 - Non-finite averaged points are dropped (fusibile writes them as the origin); fusibile's 64-view limit
   (``MAX_IMAGES``) does not apply.
 """
@@ -147,19 +153,38 @@ def _bilinear(image: Tensor, x: Tensor, y: Tensor) -> Tensor:
     return sampled[:, 0] if image.ndim == 2 else sampled
 
 
+def _clamped_rows(depths: Tensor, images: Tensor | None, rows: int) -> tuple[Tensor, Tensor | None]:
+    """Depths [V,H,W] (and images [V,H,W,3]) extended to ``rows`` rows by repeating the last row, what
+    fusibile's clamped texture reads return below the depth map."""
+    height = depths.shape[1]
+    if rows < height:
+        raise ValueError(f"fusibile: image_rows {rows} is less than the depth maps' {height} rows")
+    extra = rows - height
+    depths = torch.cat([depths, depths[:, -1:].expand(-1, extra, -1)], dim=1)
+    if images is not None:
+        images = torch.cat([images, images[:, -1:].expand(-1, extra, -1, -1)], dim=1)
+    return depths, images
+
+
 def fuse_fusibile(inputs: FusionInputs, settings: FusibileSettings) -> FusibileResult:
     """Fuse checked inputs with fusibile's rule (see the module docstring).
 
     Args:
         inputs: depths [V,H,W], confidences [V,H,W] (probabilities), intrinsics [V,3,3], extrinsics
             [V,4,4], images [V,H,W,3] uint8 or None (then all points are grey 128).
-        settings: probability threshold, disparity threshold, number of consistent views, intrinsics mode.
+        settings: probability threshold, disparity threshold, number of consistent views, intrinsics mode,
+            image rows.
+
+    Returns ``kept`` / ``skipped`` [V, rows, W] with rows = ``settings.image_rows`` or H.
     """
     depth_t, conf_t, k_t, e_t, image_t = inputs
     num_views, height, width = depth_t.shape
     device = depth_t.device
     # MVSNet's probability_filter runs first: later bilinear reads see the zeros
     depths = torch.where(conf_t >= settings.conf_threshold, depth_t, torch.zeros_like(depth_t))
+    if settings.image_rows is not None and settings.image_rows != height:
+        depths, image_t = _clamped_rows(depths, image_t, settings.image_rows)
+        height = settings.image_rows
     cams = fusibile_cameras(k_t, e_t, settings.shared_intrinsics)
     used = torch.zeros((num_views, height * width), dtype=torch.bool, device=device)
     kept = torch.zeros_like(used)

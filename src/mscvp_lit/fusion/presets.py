@@ -74,7 +74,11 @@ class FusibileSettings(_Settings):
     conf_threshold: depths with probability below it are zeroed first (MVSNet's ``probability_filter``:
         a pixel survives when probability >= the threshold). disp_threshold: fusibile ``--disp_thresh``.
     min_views: ``--num_consistent``. shared_intrinsics: build every camera from the first view's K, as
-        fusibile does (False: each view's own K).
+        fusibile does (False: each view's own K). image_rows: None, or the height of the images fusibile
+        is handed when it exceeds the depth maps': the released ``depthfusion.py`` copies the uncropped
+        1600x1200 DTU images beside 1600x1184 depth maps, fusibile runs over the images' rows and its
+        clamped texture reads give rows 1184-1199 the depth of row 1183 (``image_rows=1200`` reproduces
+        that; None fuses the depth maps' own rows, the paper's 1184 crop).
     """
 
     method: ClassVar[str] = "fusibile"
@@ -83,6 +87,7 @@ class FusibileSettings(_Settings):
     disp_threshold: float
     min_views: int
     shared_intrinsics: bool = True
+    image_rows: int | None = None
 
     def __post_init__(self) -> None:
         if not 0 <= self.conf_threshold <= 1:
@@ -95,6 +100,9 @@ class FusibileSettings(_Settings):
             raise ValueError(
                 f"fusibile: shared_intrinsics must be true/false, got {self.shared_intrinsics!r}"
             )
+        rows = self.image_rows
+        if rows is not None and (isinstance(rows, bool) or not isinstance(rows, int) or rows < 1):
+            raise ValueError(f"fusibile: image_rows must be a positive integer or null, got {rows!r}")
 
 
 FusionSettings = FusionThresholds | FusibileSettings

@@ -3,8 +3,22 @@
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 from torch import Tensor
+
+# how K follows a resize: ``scale`` multiplies rows 0-1 by the size ratio (the released code's rule);
+# ``pixel_centres`` keeps integer pixel coordinates at pixel centres (the warper's and the renderer's
+# convention) through a centre-aligned resize: c' = (c + 0.5) * s - 0.5, f' = f * s
+IntrinsicsConvention = Literal["scale", "pixel_centres"]
+INTRINSICS_CONVENTIONS: tuple[str, ...] = ("scale", "pixel_centres")
+
+
+def check_intrinsics_convention(name: str) -> str:
+    """``name`` if it names an intrinsics convention, else a ValueError naming the choices."""
+    if name not in INTRINSICS_CONVENTIONS:
+        raise ValueError(f"intrinsics convention must be one of {list(INTRINSICS_CONVENTIONS)}, got {name!r}")
+    return name
 
 
 def pyramid_sizes(height: int, width: int, num_levels: int) -> list[tuple[int, int]]:
@@ -30,17 +44,25 @@ def pyramid_sizes(height: int, width: int, num_levels: int) -> list[tuple[int, i
     return sizes
 
 
-def level_intrinsics(intrinsics: Tensor, input_height: int, level_height: int) -> Tensor:
-    """Intrinsics of one pyramid level: rows 0-1 divided by the height ratio (no half-pixel shift).
+def level_intrinsics(
+    intrinsics: Tensor, input_height: int, level_height: int, convention: str = "scale"
+) -> Tensor:
+    """Intrinsics of one pyramid level.
 
     Args:
         intrinsics: [..., 3, 3] K at the input resolution.
         input_height: height of the input image.
         level_height: height of the pyramid level.
+        convention: ``scale``: rows 0-1 divided by the height ratio r (no half-pixel shift; the released
+            code's rule). ``pixel_centres``: the principal point as the bilinear x0.5 (align_corners
+            False) pyramid places the pixel centres, c' = (c + 0.5) / r - 0.5 (c/2 - 0.25 per halving).
     Returns:
         [..., 3, 3] K at the level's resolution.
     """
+    check_intrinsics_convention(convention)
     ratio = input_height / level_height
     scaled = intrinsics.clone()
     scaled[..., :2, :] = intrinsics[..., :2, :] / ratio
+    if convention == "pixel_centres" and ratio != 1:
+        scaled[..., :2, 2] += (0.5 / ratio - 0.5) * intrinsics[..., 2:3, 2]
     return scaled

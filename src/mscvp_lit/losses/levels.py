@@ -4,8 +4,10 @@ and which levels carry adaptive-unimodal-filtering (AUF) outputs."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
 from mscvp_lit.types import LevelOutput
@@ -21,26 +23,55 @@ def nearest_indices(source_size: int, target_size: int, device: torch.device) ->
     return torch.arange(target_size, device=device) * source_size // target_size
 
 
-def downsample_gt(depth_gt: Tensor, mask: Tensor, size: tuple[int, int]) -> tuple[Tensor, Tensor]:
-    """Nearest resampling of the ground truth to one level's exact size.
+# how the ground truth reaches each level's size: nearest samples (the default of the paper recipe) or
+# the released training rule (PIL bicubic resize of the depth map with holes at 0, keep what is > 0)
+GtPyramid = Literal["nearest", "bicubic"]
+GT_PYRAMIDS: tuple[str, ...] = ("nearest", "bicubic")
+
+
+def check_gt_pyramid(mode: str) -> str:
+    """``mode`` if it names a ground-truth pyramid rule, else a ValueError naming the choices."""
+    if mode not in GT_PYRAMIDS:
+        raise ValueError(f"gt_pyramid must be one of {list(GT_PYRAMIDS)}, got {mode!r}")
+    return mode
+
+
+def downsample_gt(
+    depth_gt: Tensor, mask: Tensor, size: tuple[int, int], mode: str = "nearest"
+) -> tuple[Tensor, Tensor]:
+    """The ground truth at one level's exact size.
 
     Args:
         depth_gt: [B,H,W] depth (0 or anything where invalid).
         mask:     [B,H,W] bool validity.
         size:     (h, w) of the level.
+        mode:     ``nearest``: pixel (y, x) is taken from (floor(y H / h), floor(x W / w)), the
+            ``F.interpolate(mode="nearest")`` convention (for H = h * 2**i this is
+            ``depth_gt[:, ::2**i, ::2**i]``), so depths are never mixed across edges and the mask follows
+            the samples. ``bicubic``: the released CVP-MVSNet / MSCVP-MVSNet training rule: the depth map
+            with its invalid pixels set to 0 is resized with PIL's bicubic filter (antialiased, a = -0.5:
+            ``F.interpolate(mode="bicubic", antialias=True)`` computes the same up to float rounding), and
+            a pixel is valid where the result is > 0. Next to a hole the result mixes the hole's zeros
+            and the surface into a positive depth that is kept (targets tens to hundreds of mm off).
 
     Returns:
-        depth [B,h,w] and mask [B,h,w]; pixel (y, x) is taken from (floor(y H / h), floor(x W / w)),
-        the ``F.interpolate(mode="nearest")`` convention. For H = h * 2**i, W = w * 2**i this is
-        ``depth_gt[:, ::2**i, ::2**i]``. No interpolation, so depths are never mixed across edges.
+        depth [B,h,w] and mask [B,h,w]. The input level (h, w) = (H, W) is returned as given.
     """
     if depth_gt.dim() != 3:
         raise ValueError(f"depth_gt must be [B,H,W], got shape {tuple(depth_gt.shape)}")
     if mask.shape != depth_gt.shape:
         raise ValueError(f"mask {tuple(mask.shape)} and depth_gt {tuple(depth_gt.shape)} differ in shape")
+    check_gt_pyramid(mode)
     height, width = int(size[0]), int(size[1])
     if (height, width) == tuple(depth_gt.shape[-2:]):
         return depth_gt, mask
+    if mode == "bicubic":
+        holes_zero = torch.where(mask, depth_gt, torch.zeros_like(depth_gt))
+        work = holes_zero.to(torch.promote_types(depth_gt.dtype, torch.float32))
+        resized = F.interpolate(
+            work[:, None], size=(height, width), mode="bicubic", align_corners=False, antialias=True
+        )[:, 0].to(depth_gt.dtype)
+        return resized, resized > 0
     rows = nearest_indices(depth_gt.shape[1], height, depth_gt.device)
     cols = nearest_indices(depth_gt.shape[2], width, depth_gt.device)
     depth = depth_gt.index_select(1, rows).index_select(2, cols)

@@ -20,12 +20,18 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from mscvp_lit.losses.levels import check_level, downsample_gt, has_auf, resolve_level_weights
+from mscvp_lit.losses.levels import (
+    check_gt_pyramid,
+    check_level,
+    downsample_gt,
+    has_auf,
+    resolve_level_weights,
+)
+from mscvp_lit.losses.regression import check_regression, regression_loss
 from mscvp_lit.losses.terms import (
     DEFAULT_MAX_FOCAL_WEIGHT,
     confidence_loss,
     confidence_loss_released,
-    smooth_l1_masked,
     stereo_focal_loss,
     stereo_focal_loss_released,
     unimodal_target,
@@ -52,12 +58,24 @@ class MVSLoss(nn.Module):
         level_weights: one weight per level, COARSEST FIRST; None = 1.0 each. Its length must be the
             number of levels the network trains (``resolve_level_weights``).
         min_depth: a ground-truth pixel is valid where ``mask`` is True and ``depth > min_depth``.
+        gt_pyramid: how the ground truth reaches each level's size, ``nearest`` or the released
+            ``bicubic`` rule (``losses.levels.downsample_gt``).
+        regression: the per-level regression term, ``smooth_l1`` | ``l1`` | ``l1_sum``
+            (``losses.regression``); logged as ``stage{i}_sl1`` whichever it is.
     """
 
     non_finite_hint = ""
 
-    def __init__(self, level_weights: Sequence[float] | None, min_depth: float) -> None:
+    def __init__(
+        self,
+        level_weights: Sequence[float] | None,
+        min_depth: float,
+        gt_pyramid: str = "nearest",
+        regression: str = "smooth_l1",
+    ) -> None:
         super().__init__()
+        self.gt_pyramid = check_gt_pyramid(gt_pyramid)
+        self.regression = check_regression(regression)
         self.level_weights = None if level_weights is None else [float(w) for w in level_weights]
         if self.level_weights is not None and not self.level_weights:
             raise ValueError("level_weights is empty; give one weight per level, coarsest first, or null")
@@ -115,7 +133,8 @@ class MVSLoss(nn.Module):
                 raise ValueError(
                     f"level {index} has batch size {estimate.shape[0]}, the ground truth {depth_gt.shape[0]}"
                 )
-            gt, valid = downsample_gt(depth_gt, mask, (estimate.shape[-2], estimate.shape[-1]))
+            size = (estimate.shape[-2], estimate.shape[-1])
+            gt, valid = downsample_gt(depth_gt, mask, size, self.gt_pyramid)
             # validity is decided in the ground truth's own dtype, then the depth follows the estimate
             valid = valid & (gt > self.min_depth)
             result.append((gt.to(estimate.dtype), valid))
@@ -146,10 +165,18 @@ class CVPLoss(MVSLoss):
     Args:
         level_weights: coarsest first; None (the CVP recipe) = 1.0 at every level.
         min_depth: valid = mask & (gt > min_depth); 425 as in CVP-MVSNet's DTU training.
+        gt_pyramid, regression: see ``MVSLoss``; CVP-MVSNet's dataset resizes the ground truth with
+            PIL bicubic (``bicubic``) and trains smooth L1.
     """
 
-    def __init__(self, level_weights: Sequence[float] | None = None, min_depth: float = 425.0) -> None:
-        super().__init__(level_weights, min_depth)
+    def __init__(
+        self,
+        level_weights: Sequence[float] | None = None,
+        min_depth: float = 425.0,
+        gt_pyramid: str = "bicubic",
+        regression: str = "smooth_l1",
+    ) -> None:
+        super().__init__(level_weights, min_depth, gt_pyramid, regression)
 
     def compute(
         self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
@@ -158,7 +185,7 @@ class CVPLoss(MVSLoss):
         terms: dict[str, Tensor] = {}
         weighted = []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
-            sl1 = smooth_l1_masked(level["depth"], gt, valid)
+            sl1 = regression_loss(self.regression, level["depth"], gt, valid)
             terms[f"stage{index}_sl1"] = sl1
             weighted.append(sl1 * weights[index])
         return {"total": sum(weighted), **terms}  # type: ignore[dict-item]
@@ -187,6 +214,8 @@ class ReleasedLoss(MVSLoss):
         focal_gamma: focal exponent (50).
         lambda_focal, lambda_regression_auf, lambda_confidence: the AUF level's weights (1, 1, 80).
         min_depth: 0 (valid = gt > 0).
+        gt_pyramid, regression: see ``MVSLoss``; the released dataset resizes the ground truth with PIL
+            bicubic and keeps what is > 0 (``bicubic``), ``train_final.py`` trains smooth L1.
     """
 
     non_finite_hint = (
@@ -203,8 +232,10 @@ class ReleasedLoss(MVSLoss):
         lambda_regression_auf: float = 1.0,
         lambda_confidence: float = 80.0,
         min_depth: float = 0.0,
+        gt_pyramid: str = "bicubic",
+        regression: str = "smooth_l1",
     ) -> None:
-        super().__init__(level_weights, min_depth)
+        super().__init__(level_weights, min_depth, gt_pyramid, regression)
         self.focal_gamma = float(focal_gamma)
         self.lambda_focal = float(lambda_focal)
         self.lambda_regression_auf = float(lambda_regression_auf)
@@ -217,7 +248,7 @@ class ReleasedLoss(MVSLoss):
         terms: dict[str, Tensor] = {}
         weighted = []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
-            sl1 = smooth_l1_masked(level["depth"], gt, valid)
+            sl1 = regression_loss(self.regression, level["depth"], gt, valid)
             terms[f"stage{index}_sl1"] = sl1
             if not has_auf(level, index):
                 weighted.append(sl1 * weights[index])
@@ -273,6 +304,9 @@ class PaperLoss(MVSLoss):
         min_sigma_intervals: lower bound of the target spread in units of the pixel's hypothesis
             spacing (0 disables it: the spread is the AUF head's alone).
         min_depth: valid = mask & (gt > min_depth).
+        gt_pyramid, regression: see ``MVSLoss`` (the paper says neither how the ground truth is
+            downsampled nor anything but "L1"; ``conf/model/loss/paper.yaml`` gives the reasons for the
+            defaults, nearest and smooth L1).
     """
 
     def __init__(
@@ -285,8 +319,10 @@ class PaperLoss(MVSLoss):
         min_sigma: float = 1.0e-3,
         min_sigma_intervals: float = 1.0,
         min_depth: float = 0.0,
+        gt_pyramid: str = "nearest",
+        regression: str = "smooth_l1",
     ) -> None:
-        super().__init__(level_weights, min_depth)
+        super().__init__(level_weights, min_depth, gt_pyramid, regression)
         if not max_focal_weight >= 1.0:
             raise ValueError(f"max_focal_weight must be >= 1, got {max_focal_weight}")
         if not min_sigma > 0.0:
@@ -317,7 +353,7 @@ class PaperLoss(MVSLoss):
         terms: dict[str, Tensor] = {}
         regression, focal_sum, conf_sum = [], [], []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
-            sl1 = smooth_l1_masked(level["depth"], gt, valid)
+            sl1 = regression_loss(self.regression, level["depth"], gt, valid)
             terms[f"stage{index}_sl1"] = sl1
             regression.append(sl1 * weights[index])
             if not has_auf(level, index):

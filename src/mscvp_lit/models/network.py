@@ -8,7 +8,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from mscvp_lit.geometry.cameras import level_intrinsics, pyramid_sizes
+from mscvp_lit.geometry.cameras import check_intrinsics_convention, level_intrinsics, pyramid_sizes
 from mscvp_lit.models.components.auf import AUFHead
 from mscvp_lit.models.components.confidence import photometric_confidence
 from mscvp_lit.models.components.cost_volume import CostVolume
@@ -44,6 +44,8 @@ class PyramidMVSNet(nn.Module):
             "batch" (the statistics of each level's whole cost volume, as in training at batch size 1
             and as the released eval.py scripts, which never call ``model.eval()``) or "running"
             (running statistics, ``model.eval()``).
+        level_intrinsics: K of each pyramid level, ``scale`` (rows 0-1 / the size ratio, the released
+            code's) or ``pixel_centres`` (``geometry.cameras.level_intrinsics``).
 
     Geometry (projections, hypotheses, sampling grids), the softmax over hypotheses, the depth
     expectation and the confidence always run in float32 or float64, outside any autocast region.
@@ -61,8 +63,10 @@ class PyramidMVSNet(nn.Module):
         execution: ExecutionSettings | Mapping[str, Any] | None = None,
         eval_num_levels: int | None = None,
         eval_batchnorm: str = "batch",
+        level_intrinsics: str = "scale",
     ) -> None:
         super().__init__()
+        self.level_intrinsics = check_intrinsics_convention(level_intrinsics)
         if eval_batchnorm not in BATCHNORM_MODES:
             raise ValueError(f"eval_batchnorm must be one of {BATCHNORM_MODES}, got {eval_batchnorm!r}")
         if eval_num_levels is not None and eval_num_levels < len(plan):
@@ -227,7 +231,7 @@ class PyramidMVSNet(nn.Module):
         ]
         levels: list[LevelOutput] = []
         for stage, size in enumerate(sizes):
-            k_level = level_intrinsics(intrinsics, height, size[0])
+            k_level = level_intrinsics(intrinsics, height, size[0], self.level_intrinsics)
             ctx = LevelContext(
                 stage=stage,
                 size=size,
