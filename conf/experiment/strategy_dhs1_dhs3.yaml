@@ -1,6 +1,7 @@
 # @package _global_
-# Table 2 (strategies), row "DHS1+DHS3": DHS1 (48) at the coarsest level, epipolar DHS3 (8) at every
-# finer level (CVP-MVSNet's strategies).
+# Table 2 (strategies), row "DHS1+DHS3": DHS1 (48) at the coarsest level, epipolar DHS3 at every finer
+# level (CVP-MVSNet's strategies) with the paper's D^2 = 32 at stage 2 and 8 after (Table 3's CVP rows
+# keep CVP-MVSNet's 8 at stage 2: experiments/README.md, "Interpretations", item 3).
 # Published (DTU, mm): acc 0.404, comp 0.321, overall 0.362.
 # Interpretation: U^2Net, no AUF (see strategy_dhs1.yaml).
 defaults:

@@ -9,9 +9,10 @@ lambda_c: 80.0
 # The paper gives no value. 5 is AcfNet's (and older MSCVP variants'); the released script uses 50
 # (model/loss=released, or model.loss.focal_gamma=50). With 50 the weight (1 - P_gt)^-50 reaches the cap
 # below for any target peak above 0.17, so the focal term is a fixed ~1e4 x cross-entropy. On the
-# synthetic main job (seed 42) the two end within 0.4 mm (test MAE 24.4 at 5, 24.8 at 50; untrained
-# 110.9); on the hololens_mini hold-out neither beats the constant-depth oracle in 300 steps (50: 657,
-# 5: 696 at 64x96; oracle 559). Table and commands: experiments/README.md, "Focal gamma".
+# synthetic main job (seed 42) 5 is better on the depth MAE, which decides (test MAE 22.3 at 5, 100.5 at
+# 50, 88.2 with model/loss=released), and on the DTU overall metric (5.63, 5.78, 6.10); on the
+# hololens_mini hold-out neither beats the constant-depth oracle in 300 steps (50: 657, 5: 696 at 64x96;
+# oracle 559). Table and commands: experiments/README.md, "Focal gamma".
 focal_gamma: 5.0
 # the focal weight (1 - P_gt)^-gamma is computed in log space and capped here (exact below the cap)
 max_focal_weight: 1.0e4
