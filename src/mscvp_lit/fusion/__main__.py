@@ -47,6 +47,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rel-depth", type=float, default=None, help="override (single rule)")
     parser.add_argument("--min-views", type=int, default=None, help="override (single rule)")
     parser.add_argument("--disp-threshold", type=float, default=None, help="override (fusibile)")
+    parser.add_argument(
+        "--image-rows",
+        type=int,
+        default=None,
+        help="fusibile: rows of the images (1200: the released DTU run)",
+    )
     parser.add_argument("--dtu-gt", default=None, help="DTU evaluation root: also compute acc/comp/overall")
     parser.add_argument("--out", default=None, help="output folder (default: the run folder)")
     parser.add_argument("--overwrite", action="store_true", help="replace a cloud fused before")
@@ -58,6 +64,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "rel_depth": args.rel_depth,
         "min_views": args.min_views,
         "disp_threshold": args.disp_threshold,
+        "image_rows": args.image_rows,
     }
     try:
         fusion = ScanFusion(args.preset, fusion_settings(args.preset, **overrides))
