@@ -9,9 +9,10 @@ lambda_c: 80.0
 # The paper gives no value. 5 is AcfNet's (and older MSCVP variants'); the released script uses 50
 # (model/loss=released, or model.loss.focal_gamma=50). With 50 the weight (1 - P_gt)^-50 reaches the cap
 # below for any target peak above 0.17, so the focal term is a fixed ~1e4 x cross-entropy. On the
-# synthetic main job (seed 42) the two end within 0.4 mm (test MAE 24.4 at 5, 24.8 at 50; untrained
-# 110.9); on the hololens_mini hold-out neither beats the constant-depth oracle in 300 steps (50: 657,
-# 5: 696 at 64x96; oracle 559). Table and commands: experiments/README.md, "Focal gamma".
+# synthetic main job (seed 42) 5 is better on the depth MAE, which decides (test MAE 22.3 at 5, 100.5 at
+# 50, 88.2 with model/loss=released), and on the DTU overall metric (5.63, 5.78, 6.10); on the
+# hololens_mini hold-out neither beats the constant-depth oracle in 300 steps (50: 657, 5: 696 at 64x96;
+# oracle 559). Table and commands: experiments/README.md, "Focal gamma".
 focal_gamma: 5.0
 # the focal weight (1 - P_gt)^-gamma is computed in log space and capped here (exact below the cap)
 max_focal_weight: 1.0e4
@@ -27,3 +28,10 @@ min_sigma: 1.0e-3
 min_sigma_intervals: 1.0
 # valid ground truth: mask & depth > min_depth
 min_depth: 0.0
+# ground truth at each level's size: nearest samples (the paper says nothing; nearest never mixes a
+# hole's zeros into a target) | bicubic (the released rule: PIL bicubic, keep > 0; model/loss=released)
+gt_pyramid: nearest
+# regression term of eq. 6: smooth_l1 (the released code's and CVP-MVSNet's; equal to L1 - 0.5 wherever
+# the error exceeds 1 mm) | l1 (the paper's L1 norm, per-pixel mean) | l1_sum (eq. 8 as printed, a sum
+# over pixels, which dwarfs lambda_SF and lambda_C). experiments/README.md, "Interpretations".
+regression: smooth_l1

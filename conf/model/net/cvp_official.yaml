@@ -19,3 +19,5 @@ eval_batchnorm: batch
 # a pixel no source view sees keeps the network's soft-argmax over its zero cost, as released (such pixels
 # occur at the borders of ordinary inputs); the default network gives it the coarser depth, confidence 0
 unseen_pixels: official
+# K of each pyramid level: rows 0-1 / the size ratio, as the released code (no half-pixel shift)
+level_intrinsics: scale

@@ -22,3 +22,6 @@ eval_batchnorm: batch
 # a pixel no source view sees at any hypothesis: the coarser level's depth (range middle at the coarsest
 # level) with confidence 0 ("official": the network's soft-argmax over its zero cost, as released)
 unseen_pixels: coarser
+# K of each pyramid level: scale (rows 0-1 / the size ratio, the released rule) | pixel_centres
+# (c/2 - 0.25 per halving, exact for the warper's integer pixel centres; experiments/README.md)
+level_intrinsics: scale

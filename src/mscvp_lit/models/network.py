@@ -8,7 +8,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from mscvp_lit.geometry.cameras import level_intrinsics, pyramid_sizes
+from mscvp_lit.geometry.cameras import check_intrinsics_convention, level_intrinsics, pyramid_sizes
 from mscvp_lit.models.components.auf import AUFHead
 from mscvp_lit.models.components.confidence import photometric_confidence
 from mscvp_lit.models.components.cost_volume import CostVolume
@@ -50,6 +50,8 @@ class PyramidMVSNet(nn.Module):
             is all zero): "coarser" (the coarser level's depth, the range middle at the coarsest level,
             with confidence 0) or "official" (the soft-argmax over the zero cost, as the released code;
             such pixels occur at the image borders of ordinary inputs, so the faithful networks keep it).
+        level_intrinsics: K of each pyramid level, ``scale`` (rows 0-1 / the size ratio, the released
+            code's) or ``pixel_centres`` (``geometry.cameras.level_intrinsics``).
 
     Geometry (projections, hypotheses, sampling grids), the softmax over hypotheses, the depth
     expectation and the confidence always run in float32 or float64, outside any autocast region.
@@ -68,10 +70,12 @@ class PyramidMVSNet(nn.Module):
         eval_num_levels: int | None = None,
         eval_batchnorm: str = "batch",
         unseen_pixels: str = "coarser",
+        level_intrinsics: str = "scale",
     ) -> None:
         super().__init__()
         if unseen_pixels not in UNSEEN_PIXELS:
             raise ValueError(f"unseen_pixels must be one of {UNSEEN_PIXELS}, got {unseen_pixels!r}")
+        self.level_intrinsics = check_intrinsics_convention(level_intrinsics)
         if eval_batchnorm not in BATCHNORM_MODES:
             raise ValueError(f"eval_batchnorm must be one of {BATCHNORM_MODES}, got {eval_batchnorm!r}")
         if eval_num_levels is not None and eval_num_levels < len(plan):
@@ -241,7 +245,7 @@ class PyramidMVSNet(nn.Module):
         ]
         levels: list[LevelOutput] = []
         for stage, size in enumerate(sizes):
-            k_level = level_intrinsics(intrinsics, height, size[0])
+            k_level = level_intrinsics(intrinsics, height, size[0], self.level_intrinsics)
             ctx = LevelContext(
                 stage=stage,
                 size=size,
