@@ -20,6 +20,30 @@ FIXTURES = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "offici
 # gradients that are exactly zero in exact arithmetic (softmax over depth is shift-invariant)
 ZERO_GRADIENTS = {"cost_reg_refine.prob0.bias"}
 
+# Tolerances, set from the measured spread of the faithful networks against the fixtures over the CPU
+# kernels they meet (`python scripts/fixture_spread.py`, README "Set-up"): threads 1 / 2, and the
+# kernels of this Intel Xeon (AVX-512, AMX) or capped at AVX2 (ATen, oneDNN, MKL: what an AVX2-only CPU
+# such as AMD Zen 2/3 runs; it reproduces the 0.9982 seen on an AMD EPYC for `prob_confidence`). Each
+# bound is 3-5x the largest deviation measured in the official NCHW layout the faithful networks use;
+# a single first-layer weight moved by 1e-3 still fails them (test_fixture_checks_detect_a_perturbed_weight).
+# Largest measured deviation, official layout, 1-2 threads, AVX-512 / AVX2 kernels:
+#   test depth 3.2e-3 mm, prob_confidence 3.2e-5, confidences 1.2e-5, cost_volumn 5.5e-6,
+#   depth_index 8e-4 mm; train depth 3.0e-2 mm, loss 1.4e-7 relative, prob_confidence 2.0e-4
+#   (0.19 % of pixels above 1e-4: a training-mode BatchNorm of random weights amplifies rounding, and the
+#   confidence window jumps where the expected index crosses an integer), confidences 2.6e-4, first DHS2
+#   plane 5.3e-3 mm, gradients 3.0e-3 relative L2 over all parameters (worst tensor 8.8e-3),
+#   BatchNorm buffers 3.8e-6.
+TEST_DEPTH_ATOL_MM = 1e-2
+TRAIN_DEPTH_ATOL_MM = 1e-1
+TEST_PROB_ATOL = 1e-4
+TRAIN_PROB_ATOL = 1e-3
+MOSTLY = 0.999  # fraction of values within the bound (a few discontinuous confidence windows may flip)
+DEPTH_INDEX_ATOL_MM = 1e-2
+TRAIN_DEPTH_INDEX_ATOL_MM = 5e-2
+LOSS_RTOL = 1e-5
+GRAD_REL_L2_ALL = 1e-2
+GRAD_REL_L2_TENSOR = 1e-1
+
 
 def _fixture(name: str) -> dict:
     path = FIXTURES / f"{name}.pt"
@@ -28,11 +52,14 @@ def _fixture(name: str) -> dict:
     return torch.load(path, weights_only=True)
 
 
-def _model(fixture: dict) -> OfficialModel:
-    weights = torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+def _weights(fixture: dict) -> dict[str, torch.Tensor]:
+    return torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+
+
+def _model(fixture: dict, weights: dict[str, torch.Tensor] | None = None) -> OfficialModel:
     args = fixture["args"]
     model = OfficialModel(fixture["variant"], args["nsrc"], args["nscale"], args["mode"])
-    model.load_state_dict(weights)
+    model.load_state_dict(_weights(fixture) if weights is None else weights)
     return model
 
 
@@ -51,54 +78,52 @@ def _assert_mostly_close(ours: torch.Tensor, theirs: torch.Tensor, atol: float, 
     assert close >= fraction, f"only {close:.5f} of the values are within {atol}"
 
 
-@pytest.mark.parametrize("name", ["cvp_mvsnet_test", "mscvp_mvsnet_test"])
-def test_test_mode_fixture(name: str) -> None:
-    fixture = _fixture(name)
-    model = _model(fixture).eval()
+def _check_test_fixture(model: OfficialModel, fixture: dict) -> None:
+    model.eval()
     with torch.no_grad():
         outputs = model(**fixture["inputs"])
-    _assert_depths(outputs, fixture, atol=1e-2)
-    _assert_mostly_close(outputs["prob_confidence"], fixture["outputs"]["prob_confidence"], 1e-4, 0.999)
+    _assert_depths(outputs, fixture, atol=TEST_DEPTH_ATOL_MM)
+    ref = fixture["outputs"]
+    _assert_mostly_close(outputs["prob_confidence"], ref["prob_confidence"], TEST_PROB_ATOL, MOSTLY)
     if fixture["variant"] == "mscvp_mvsnet":
-        ref = fixture["outputs"]
-        assert (outputs["depth_index"] - ref["depth_index"]).abs().max().item() <= 1e-2
-        _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], 1e-4, 0.999)
-        _assert_mostly_close(outputs["cost_volumn"][0], ref["cost_volumn"][0], 1e-4, 0.999)
+        assert (outputs["depth_index"] - ref["depth_index"]).abs().max().item() <= DEPTH_INDEX_ATOL_MM
+        _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], TEST_PROB_ATOL, MOSTLY)
+        _assert_mostly_close(outputs["cost_volumn"][0], ref["cost_volumn"][0], TEST_PROB_ATOL, MOSTLY)
     coarse = fixture["intermediates"]["coarse_depth_hypos"]
     ours = outputs["network_output"]["levels"][0]["hypotheses"][:, :, 0, 0]  # the coarsest
     assert torch.allclose(ours, coarse, rtol=0, atol=1e-4)
 
 
-def _run_train_fixture(name: str) -> None:
-    fixture = _fixture(name)
-    model = _model(fixture).train()
+def _check_train_fixture(model: OfficialModel, fixture: dict) -> None:
+    model.train()
     outputs = model(**fixture["inputs"])
-    _assert_depths(outputs, fixture, atol=5e-2)
+    _assert_depths(outputs, fixture, atol=TRAIN_DEPTH_ATOL_MM)
     ref = fixture["outputs"]
     if "prob_confidence" in ref:
-        _assert_mostly_close(outputs["prob_confidence"], ref["prob_confidence"], 1e-4, 0.999)
+        _assert_mostly_close(outputs["prob_confidence"], ref["prob_confidence"], TRAIN_PROB_ATOL, MOSTLY)
     if "confidences" in ref:
-        _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], 1e-3, 0.999)
+        _assert_mostly_close(outputs["confidences"][0], ref["confidences"][0], TRAIN_PROB_ATOL, MOSTLY)
     if "depth_index_first" in ref:
-        assert (outputs["depth_index"][:, 0] - ref["depth_index_first"]).abs().max().item() <= 5e-2
+        first = outputs["depth_index"][:, 0] - ref["depth_index_first"]
+        assert first.abs().max().item() <= TRAIN_DEPTH_INDEX_ATOL_MM
 
     terms = official_loss_terms(fixture["variant"], outputs, fixture["depth_gt_list"])
     for key, value in fixture["loss_terms"].items():
         if key in terms:
-            assert terms[key].item() == pytest.approx(value, rel=1e-5), key
+            assert terms[key].item() == pytest.approx(value, rel=LOSS_RTOL), key
     loss = official_loss(fixture["variant"], outputs, fixture["depth_gt_list"])
-    assert loss.item() == pytest.approx(fixture["loss"].item(), rel=1e-5)
+    assert loss.item() == pytest.approx(fixture["loss"].item(), rel=LOSS_RTOL)
     # the same loss from the official output keys alone (without the project's NetworkOutput)
     keys_only = {k: v for k, v in outputs.items() if k != "network_output"}
     again = official_loss(fixture["variant"], keys_only, fixture["depth_gt_list"])
-    assert again.item() == pytest.approx(fixture["loss"].item(), rel=1e-5)
+    assert again.item() == pytest.approx(fixture["loss"].item(), rel=LOSS_RTOL)
 
     loss.backward()
     grads, expected = model.official_grads(), fixture["grads"]
     assert set(grads) == set(expected)
     num = sum(((grads[k] - expected[k]) ** 2).sum() for k in expected if k not in ZERO_GRADIENTS)
     den = sum((expected[k] ** 2).sum() for k in expected if k not in ZERO_GRADIENTS)
-    assert (num / den).sqrt().item() <= 1e-2
+    assert (num / den).sqrt().item() <= GRAD_REL_L2_ALL
     for key, theirs in expected.items():
         ours = grads[key]
         assert ours is not None, key
@@ -106,7 +131,7 @@ def _run_train_fixture(name: str) -> None:
             assert ours.abs().max().item() < 1e-2, key
             continue
         rel = ((ours - theirs).norm() / theirs.norm()).item()
-        assert rel <= 1e-1, f"{key}: relative gradient error {rel}"
+        assert rel <= GRAD_REL_L2_TENSOR, f"{key}: relative gradient error {rel}"
 
     # BatchNorm running statistics after the forward
     state = model.official_state_dict()
@@ -117,19 +142,43 @@ def _run_train_fixture(name: str) -> None:
             assert torch.allclose(state[key], value, rtol=1e-3, atol=1e-4), key
 
 
+@pytest.mark.parametrize("name", ["cvp_mvsnet_test", "mscvp_mvsnet_test"])
+def test_test_mode_fixture(name: str) -> None:
+    fixture = _fixture(name)
+    _check_test_fixture(_model(fixture), fixture)
+
+
 def test_cvp_train_fixture() -> None:
-    _run_train_fixture("cvp_mvsnet_train")
+    fixture = _fixture("cvp_mvsnet_train")
+    _check_train_fixture(_model(fixture), fixture)
 
 
 def test_mscvp_train_fixture() -> None:
-    _run_train_fixture("mscvp_mvsnet_train")
+    fixture = _fixture("mscvp_mvsnet_train")
+    _check_train_fixture(_model(fixture), fixture)
+
+
+@pytest.mark.parametrize(
+    "name", ["cvp_mvsnet_test", "mscvp_mvsnet_test", "cvp_mvsnet_train", "mscvp_mvsnet_train"]
+)
+def test_fixture_checks_detect_a_perturbed_weight(name: str) -> None:
+    """The tolerances above still catch a real deviation: one first-layer weight moved by 1e-3."""
+    fixture = _fixture(name)
+    weights = dict(_weights(fixture))
+    key = "featurePyramid.conv0aa.0.weight"
+    perturbed = weights[key].clone()
+    perturbed.view(-1)[0] += 1e-3
+    weights[key] = perturbed
+    check = _check_train_fixture if fixture["args"]["mode"] == "train" else _check_test_fixture
+    with pytest.raises(AssertionError):
+        check(_model(fixture, weights), fixture)
 
 
 def test_state_dict_round_trip_and_module_prefix() -> None:
     fixture = _fixture("cvp_mvsnet_test")
     model = _model(fixture)
     official = model.official_state_dict()
-    weights = torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+    weights = _weights(fixture)
     assert list(official) == list(weights) or set(official) == set(weights)
     for key, value in weights.items():
         assert torch.equal(official[key], value), key
@@ -210,7 +259,7 @@ def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> Non
     with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
         cfg = compose(f"model/net/{net_config}")
     net = instantiate(cfg.model.net).eval()
-    weights = torch.load(FIXTURES / fixture["state_dict_file"], weights_only=True)["state_dict"]
+    weights = _weights(fixture)
     net.load_state_dict(official_to_project_state_dict(variant, weights, list(net.state_dict())))
     inputs = fixture["inputs"]
     with torch.no_grad():
@@ -221,4 +270,6 @@ def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> Non
             inputs["depth_min"],
             inputs["depth_max"],
         )
-    _assert_depths({"depth_est_list": [lv["depth"] for lv in out["levels"][::-1]]}, fixture, atol=1e-2)
+    _assert_depths(
+        {"depth_est_list": [lv["depth"] for lv in out["levels"][::-1]]}, fixture, atol=TEST_DEPTH_ATOL_MM
+    )
