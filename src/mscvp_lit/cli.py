@@ -33,6 +33,7 @@ from mscvp_lit.config import (
     validate_config,
 )
 from mscvp_lit.data.io import DataFormatError, atomic_open
+from mscvp_lit.hardware import warn_if_bf16_emulated
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -158,6 +159,11 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     output_dir = Path(cfg.paths.output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     validate_config(cfg)
+    warn_if_bf16_emulated(
+        OmegaConf.select(cfg, "trainer.precision"),
+        OmegaConf.select(cfg, "model.net.execution.inference_dtype"),
+        OmegaConf.select(cfg, "trainer.accelerator", default="auto"),
+    )
     if _is_rank_zero():
         with atomic_open(output_dir / "config_resolved.yaml") as handle:
             handle.write(OmegaConf.to_yaml(cfg, resolve=True))
