@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import scipy.io
 import trimesh
+from scipy.io.matlab import _mio5 as scipy_mio5
 from scipy.spatial import cKDTree
 
 from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file, read_pfm, read_scan_list
@@ -272,3 +273,17 @@ def test_plane_sweep_stereo_recovers_the_depth(small: Path) -> None:
     error = np.abs(estimate - truth)
     assert (error < 15.0).mean() > 0.6, float((error < 15.0).mean())
     assert np.median(error) < 10.0
+
+
+def test_ground_truth_mat_files_do_not_record_the_time(tmp_path: Path, monkeypatch) -> None:
+    """scipy writes the creation time into a MAT file's header; the generator must not, or two
+    generations a second apart differ (test_generation_is_deterministic would then fail at random)."""
+    tiny = SyntheticParams(num_scenes=1, num_views=3, num_lights=4, height=24, width=32, seed=5)
+    monkeypatch.setattr(scipy_mio5.time, "asctime", lambda: "Mon Jan  1 00:00:00 2001")
+    first = generate(tmp_path / "first", tiny)
+    monkeypatch.setattr(scipy_mio5.time, "asctime", lambda: "Tue Jan  2 00:00:01 2001")
+    again = generate(tmp_path / "again", tiny)
+    mats = sorted(p.relative_to(first) for p in first.rglob("*.mat"))
+    assert mats
+    for rel in mats:
+        assert (again / rel).read_bytes() == (first / rel).read_bytes(), rel

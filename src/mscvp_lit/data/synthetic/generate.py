@@ -20,6 +20,7 @@ interrupted generation never looks complete.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -251,6 +252,14 @@ def _write_dtu_ground_truth(
     _savemat(gt_root / "ObsMask" / f"Plane{scan_number}.mat", {"P": plane})
 
 
+# MAT 5 files start with 116 bytes of free text, where scipy writes the creation time: a fixed text
+# instead keeps the generated scenes byte-identical from run to run
+_MAT_HEADER_TEXT = b"MATLAB 5.0 MAT-file, written by mscvp_lit's synthetic scene generator".ljust(116)
+
+
 def _savemat(path: Path, variables: dict[str, np.ndarray]) -> None:
+    buffer = io.BytesIO()
+    scipy.io.savemat(buffer, variables, do_compression=True)
+    data = buffer.getvalue()
     with atomic_open(path, "wb") as handle:
-        scipy.io.savemat(handle, variables, do_compression=True)
+        handle.write(_MAT_HEADER_TEXT + data[len(_MAT_HEADER_TEXT) :])
