@@ -11,6 +11,9 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(__file__).resolve().parents[2] / "shared"
+# A guard against a hung subprocess, not a speed requirement: the suite must pass on slow and shared
+# machines (the main job's wall time differs several-fold between CPUs and under load).
+SUBPROCESS_TIMEOUT_S = 3600.0
 
 
 def cli_env(tmp_cache: Path | None = None) -> dict[str, str]:
@@ -24,13 +27,16 @@ def cli_env(tmp_cache: Path | None = None) -> dict[str, str]:
 
 
 def run_cli(
-    *overrides: str, timeout: float = 600, module: str = "mscvp_lit"
+    *overrides: str,
+    timeout: float = SUBPROCESS_TIMEOUT_S,
+    module: str = "mscvp_lit",
+    extra_env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """Run ``python -m mscvp_lit <overrides>`` and capture its output."""
     return subprocess.run(
         [sys.executable, "-m", module, *overrides],
         cwd=REPO,
-        env=cli_env(),
+        env={**cli_env(), **(extra_env or {})},
         capture_output=True,
         text=True,
         timeout=timeout,

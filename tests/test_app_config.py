@@ -137,14 +137,14 @@ def test_smoke_experiments_run_on_synthetic_scenes_in_their_layout(experiment: s
 
 
 def test_cli_refuses_a_typo_in_one_line() -> None:
-    result = run_cli("experiment=ablation_oursx", timeout=120)
+    result = run_cli("experiment=ablation_oursx")
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "did you mean experiment=ablation_ours?" in lines[0], result.stderr
 
 
 def test_cfg_job_resolve_works_with_the_default_logger() -> None:
-    result = run_cli("--cfg", "job", "--resolve", timeout=120)
+    result = run_cli("--cfg", "job", "--resolve")
     assert result.returncode == 0, result.stderr[-2000:]
     assert "task_name: mscvp" in result.stdout and "${" not in result.stdout
 
@@ -154,9 +154,7 @@ def test_real_data_problem_stops_before_training(tmp_path: Path) -> None:
     root = SHARED / "data" / "hololens_mini"
     if not root.is_dir():
         pytest.skip(f"{root} not present")
-    result = run_cli(
-        "data=blendedmvs", f"data.root={root}", "logger=csv", f"hydra.run.dir={tmp_path}", timeout=300
-    )
+    result = run_cli("data=blendedmvs", f"data.root={root}", "logger=csv", f"hydra.run.dir={tmp_path}")
     assert result.returncode == 2
     message = result.stderr.strip().splitlines()
     assert len(message) == 1 and "Traceback" not in result.stderr, result.stderr[-3000:]

@@ -18,6 +18,7 @@ from bench.machine import GemmSpec, run_gemm_peak
 from bench.pointclouds import nearest_sources, plane_depths
 from bench.registry import RECORDS, Record, select_records
 from bench.report import RecordError, read_records, validate_record, write_records
+from helpers import SUBPROCESS_TIMEOUT_S
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -34,7 +35,7 @@ REQUIRED_NAMES = {
 }
 
 
-def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+def run_cli(*args: str, timeout: float = SUBPROCESS_TIMEOUT_S) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "bench", *args], capture_output=True, text=True, timeout=timeout, cwd=REPO
     )

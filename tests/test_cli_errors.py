@@ -21,7 +21,7 @@ from helpers import run_cli
     ],
 )
 def test_bad_override_exits_with_readable_error(tmp_path: Path, overrides: list[str], expected: str) -> None:
-    result = run_cli(*overrides, f"hydra.run.dir={tmp_path}", "logger=csv", timeout=120)
+    result = run_cli(*overrides, f"hydra.run.dir={tmp_path}", "logger=csv")
     assert result.returncode != 0
     message = result.stderr + result.stdout
     assert expected in message, message[-2000:]
@@ -33,7 +33,6 @@ def test_unknown_target_names_the_component(tmp_path: Path) -> None:
         "model.net.cost_volume._target_=mscvp_lit.no_such.Module",
         f"hydra.run.dir={tmp_path}",
         "logger=csv",
-        timeout=120,
     )
     assert result.returncode != 0
     message = result.stderr + result.stdout

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import run_cli
+from helpers import SUBPROCESS_TIMEOUT_S, run_cli
 
 # A two-sample training set (one scene, two views, one light): Lightning always shuffles training data
 # through its DistributedSampler, and with two samples the first global batch holds both whatever the
@@ -50,7 +50,7 @@ def test_ddp_two_cpu_processes_match_one_process(tmp_path: Path) -> None:
         "trainer.devices=2",
         "trainer.limit_train_batches=1",
         f"hydra.run.dir={ddp}",
-        timeout=900,
+        timeout=SUBPROCESS_TIMEOUT_S,
     )
     assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
     per_sample, per_global_batch = _step_losses(single), _step_losses(ddp)

@@ -13,6 +13,7 @@ import pytest
 import scipy.io
 import trimesh
 
+from helpers import SUBPROCESS_TIMEOUT_S
 from mscvp_lit.evaluation import (
     ObservationMask,
     evaluate,
@@ -241,7 +242,7 @@ def test_cli_module_runs_without_a_runtime_warning() -> None:
         [sys.executable, "-W", "error::RuntimeWarning", "-m", "mscvp_lit.evaluation.dtu", "--help"],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=SUBPROCESS_TIMEOUT_S,
         check=False,
     )
     assert result.returncode == 0, result.stderr[-2000:]

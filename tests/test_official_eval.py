@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import REPO, SHARED, cli_env
+from helpers import REPO, SHARED, SUBPROCESS_TIMEOUT_S, cli_env
 from mscvp_lit.data.io import read_pfm
 
 FIXTURE = SHARED / "fixtures" / "official_eval"
@@ -55,7 +55,7 @@ def test_faithful_cli_reproduces_official_eval_py(tmp_path: Path) -> None:
     ]  # fmt: skip
     result = subprocess.run(
         [sys.executable, "-m", "mscvp_lit", *command],
-        cwd=REPO, env=cli_env(), capture_output=True, text=True, timeout=1800, check=False,
+        cwd=REPO, env=cli_env(), capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S, check=False,
     )  # fmt: skip
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     ours = read_pfm(run_dir / "depth" / "scan24" / "00000000.pfm")

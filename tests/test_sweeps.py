@@ -18,11 +18,13 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import get_class
 from omegaconf import OmegaConf
 
+from helpers import SUBPROCESS_TIMEOUT_S
+
 REPO = Path(__file__).resolve().parents[1]
 CONF_DIR = REPO / "conf"
 
 
-def run_app(args: Sequence[str], timeout: float) -> subprocess.CompletedProcess[str]:
+def run_app(args: Sequence[str], timeout: float = SUBPROCESS_TIMEOUT_S) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "WANDB_MODE": "offline", "PYTHONWARNINGS": "ignore"}
     return subprocess.run(
         [sys.executable, "-m", "mscvp_lit", *args],
@@ -41,7 +43,6 @@ def run_collector(sweep_dir: Path) -> list[dict[str, str]]:
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=120,
         check=False,
     )
     assert result.returncode == 0, result.stderr
@@ -79,7 +80,6 @@ def test_a_glob_matching_nothing_launches_no_job(launcher: str, tmp_path: Path) 
     sweep_dir = tmp_path / "sweep"
     result = run_app(
         ["-m", "experiment=glob(nomatch*)", f"hydra/launcher={launcher}", f"hydra.sweep.dir={sweep_dir}"],
-        timeout=300,
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "launching 0 jobs" in (result.stderr + result.stdout).lower()
@@ -117,9 +117,7 @@ def test_local_launcher_runs_jobs_in_parallel_processes(fresh_hydra: None) -> No
 def test_table4_sweep_launches_its_ten_jobs_in_order(tmp_path: Path) -> None:
     """Jobs that stop at config validation (nothing to do) still get their dirs: count and order them."""
     sweep_dir = tmp_path / "table4"
-    result = run_app(
-        ["-m", "table=table4", "train=false", "test=false", f"hydra.sweep.dir={sweep_dir}"], timeout=600
-    )
+    result = run_app(["-m", "table=table4", "train=false", "test=false", f"hydra.sweep.dir={sweep_dir}"])
     assert result.returncode == 0, result.stderr[-3000:]
     launched = re.findall(r"#(\d+) : experiment=(\S+)", result.stdout + result.stderr)
     order = [name for _, name in sorted((int(i), name) for i, name in launched)]
@@ -139,7 +137,7 @@ def test_table4_sweep_launches_its_ten_jobs_in_order(tmp_path: Path) -> None:
 def test_table3_smoke_sweep_fills_all_six_rows(tmp_path: Path) -> None:
     """``-m table=table3 debug=smoke``: six jobs in the paper's order, collected into six rows."""
     sweep_dir = tmp_path / "table3"
-    result = run_app(["-m", "table=table3", "debug=smoke", f"hydra.sweep.dir={sweep_dir}"], timeout=3000)
+    result = run_app(["-m", "table=table3", "debug=smoke", f"hydra.sweep.dir={sweep_dir}"])
     assert_ok(result, sweep_dir)
     names = [job.name for job in job_dirs(sweep_dir)]
     assert names == [
@@ -172,7 +170,6 @@ def test_table4_evaluation_reuses_the_training_checkpoint(tmp_path: Path) -> Non
             "debug=smoke",
             f"hydra.sweep.dir={sweep_dir}",
         ],
-        timeout=3000,
     )
     assert_ok(result, sweep_dir)
     assert [job.name for job in job_dirs(sweep_dir)] == [

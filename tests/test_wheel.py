@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from helpers import SUBPROCESS_TIMEOUT_S
+
 REPO = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.slow
@@ -26,7 +28,9 @@ class Installed:
     cwd: Path  # a directory outside the checkout
 
 
-def run(installed: Installed, *args: str, timeout: float = 300.0) -> subprocess.CompletedProcess[str]:
+def run(
+    installed: Installed, *args: str, timeout: float = SUBPROCESS_TIMEOUT_S
+) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MSCVP_PAPER_TABLES")}
     env["WANDB_MODE"] = "offline"
     return subprocess.run(
