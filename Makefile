@@ -7,7 +7,7 @@ TORCH_SPEC ?= torch==2.13.0
 BENCH ?=
 export WANDB_MODE ?= offline
 
-.PHONY: install test test-all lint format smoke bench clean
+.PHONY: install test test-learning test-all lint format smoke bench clean
 
 install:
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,11 @@ install:
 	$(PY) -m pip install -e ".[dev]"
 
 test:
-	$(PY) -m pytest -q -m "not slow and not gpu"
+	$(PY) -m pytest -q -m "not slow and not gpu" --durations=15
+
+# the main job trained and tested against the untrained network (several minutes; CI runs it)
+test-learning:
+	$(PY) -m pytest -q tests/test_app_run.py::test_main_job_learns
 
 test-all:
 	$(PY) -m pytest -q

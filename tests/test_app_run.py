@@ -68,31 +68,48 @@ def test_loggers_write_under_the_run_dir(tmp_path: Path, logger: str) -> None:
     assert not (Path.cwd() / "lightning_logs").exists()
 
 
+# Seeds 0-4 of the main job at commit 1e098d7 (2-core Intel Xeon, AVX-512/AMX): test MAE 21.9, 22.2,
+# 26.4, 25.1, 22.1 mm trained against 110.5, 106.4, 96.8, 105.1, 105.9 untrained, i.e. 0.20-0.27 of the
+# untrained error (seed 42: 0.22; 23.1 mm on an AMD EPYC with AVX2 only). Half is a margin of ~1.8x on
+# the worst seed. The two runs take several minutes, so this is a slow test; .ci/run runs it.
+LEARNING_MARGIN = 0.5
+
+
+@pytest.mark.slow
 def test_main_job_learns(tmp_path: Path) -> None:
     """The default job (no arguments) must end with a test depth error below half the untrained one."""
     before = tmp_path / "before"
     untrained = _assert_ok(run_cli("train=false", "logger=csv", f"hydra.run.dir={before}"), before)
     after = tmp_path / "after"
-    trained = _assert_ok(run_cli(f"hydra.run.dir={after}", timeout=900), after)
+    trained = _assert_ok(run_cli(f"hydra.run.dir={after}"), after)
     mae_before = untrained["metrics"]["test/mae"]
     mae_after = trained["metrics"]["test/mae"]
-    assert mae_after < 0.5 * mae_before, (mae_before, mae_after)
+    assert mae_after < LEARNING_MARGIN * mae_before, (mae_before, mae_after)
     for key in ("test/acc", "test/comp", "test/overall"):
         assert trained["metrics"].get(key) is not None, key
     assert (after / "points").is_dir()
 
 
 def test_bf16_mixed_precision_gives_finite_outputs(tmp_path: Path) -> None:
-    """``trainer.precision=bf16-mixed`` (CPU autocast here; 16-mixed needs a GPU, see scripts/gpu_check.sh)."""
+    """``trainer.precision=bf16-mixed`` on the CPU (16-mixed needs a GPU, see scripts/gpu_check.sh).
+
+    oneDNN is capped below its bf16 kernels (what every CPU without AVX512-BF16 / AMX runs), so the run
+    takes the same path and time on any CPU: at 48x32 it stays small although bf16 is emulated, and the
+    app must say that it is.
+    """
     run_dir = tmp_path / "bf16"
-    metrics = _assert_ok(
-        run_cli(
-            "debug=smoke",
-            "trainer.precision=bf16-mixed",
-            "trainer.limit_train_batches=2",
-            f"hydra.run.dir={run_dir}",
-        ),
-        run_dir,
+    size = "[32,48]"
+    result = run_cli(
+        "debug=smoke",
+        "trainer.precision=bf16-mixed",
+        "trainer.limit_train_batches=2",
+        f"data.train_resize={size}",
+        f"data.val_resize={size}",
+        f"data.test_resize={size}",
+        f"hydra.run.dir={run_dir}",
+        extra_env={"ONEDNN_MAX_CPU_ISA": "AVX2"},
     )
+    metrics = _assert_ok(result, run_dir)
     for key in ("test/mae", "test/rmse"):
         assert metrics["metrics"][key] is not None and math.isfinite(metrics["metrics"][key]), key
+    assert "this CPU has no bf16 instructions" in result.stdout + result.stderr
