@@ -20,9 +20,9 @@ log = logging.getLogger(__name__)
 
 # instruction-set flags of /proc/cpuinfo that give native bfloat16 arithmetic
 BF16_CPU_FLAGS = ("avx512_bf16", "amx_bf16")
-# measured: a training step of the default network at 160x128, bf16 autocast against float32, one thread,
-# on an Intel Xeon with its kernels capped at AVX2 (README "Set-up")
-EMULATED_BF16_SLOWDOWN = "about 3x"
+# measured: one training step of the default network at 160x128 (3 views), one thread, on an Intel Xeon
+# with its kernels capped at AVX2: bf16 autocast 141-146 s against 4.1-4.3 s in float32 (README "Set-up")
+EMULATED_BF16_SLOWDOWN = "about 30x"
 # ONEDNN_MAX_CPU_ISA values that still allow oneDNN's bf16 kernels
 _BF16_ISAS = (
     "AVX512_CORE_BF16",
