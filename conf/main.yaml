@@ -33,6 +33,12 @@ init_strict: true
 seed: 42
 # stop on a non-finite loss (false: skip that batch with a warning)
 stop_on_nonfinite_loss: true
+# a run dir that already holds results (metrics.json, points/, depth/) is refused unless overwrite=true;
+# resuming a training into its own dir (ckpt_path=<dir>/checkpoints/...) is not an overwrite
+overwrite: false
+sweep:
+  # -m ... hydra.sweep.dir=<an earlier sweep> sweep.skip_done=true: run only its failed and missing rows
+  skip_done: false
 # layout of the built-in scenes (dtu | blendedmvs) when they stand in for an experiment's data
 # (debug=smoke): BlendedMVS experiments set blendedmvs, so that its loader runs
 synthetic_layout: dtu

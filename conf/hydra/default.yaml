@@ -7,6 +7,11 @@ sweep:
 job:
   name: mscvp_lit
   chdir: false
+# at the end of every multirun: a row per job (ok / failed: first line of its error / not run), the
+# command that reruns only the rows that are not ok, and exit status 1 when one is not ok
+callbacks:
+  sweep_report:
+    _target_: mscvp_lit.sweep_report.SweepReport
 job_logging:
   root:
     level: WARNING

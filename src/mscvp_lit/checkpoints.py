@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import codecs
 import os
 import pickle
 import zipfile
@@ -63,6 +64,7 @@ def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
             f"checkpoint {path} is empty (0 bytes): its save was interrupted; use an earlier checkpoint "
             "of the run (checkpoints/last.ckpt or the best one)"
         )
+    _check_not_text(path)
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as err:
@@ -73,7 +75,7 @@ def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
                 "convert`, which loads it unsafely: convert only files you trust)"
             ) from err
         raise _corrupt(path, err) from err
-    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError) as err:
+    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError, KeyError) as err:
         raise _corrupt(path, err) from err
     if not isinstance(data, dict):
         raise CheckpointError(f"checkpoint {path} holds a {type(data).__name__}, not a checkpoint dict")
@@ -90,6 +92,30 @@ def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
             f"checkpoint {path} has no state_dict: not a Lightning checkpoint (keys: {sorted(data)[:8]})"
         )
     return data
+
+
+# torch.save writes a zip archive; files of torch < 1.6 are a pickle (protocol byte 0x80)
+_TORCH_FILE_STARTS = (b"PK\x03\x04", b"\x80")
+
+
+def _check_not_text(path: Path) -> None:
+    """Refuse a text file (a config, a log, a pair list) before torch tries to unpickle it."""
+    with path.open("rb") as handle:
+        head = handle.read(256)
+    if head.startswith(_TORCH_FILE_STARTS):
+        return
+    try:
+        text = codecs.getincrementaldecoder("utf-8")().decode(head)  # a cut last character is fine
+    except UnicodeDecodeError:
+        return  # binary: torch reports whether it is corrupt
+    if not all(c.isprintable() or c in "\t\r\n" for c in text):
+        return
+    first = text.strip().splitlines()[0][:40] if text.strip() else ""
+    raise CheckpointError(
+        f"{path} is a text file (starting {first!r}), not a PyTorch checkpoint: give a .ckpt written by "
+        "this app (<run>/checkpoints/last.ckpt or the best one), or convert an official checkpoint with "
+        "`python -m mscvp_lit.compat convert`"
+    )
 
 
 def _corrupt(path: Path, err: BaseException) -> CheckpointError:

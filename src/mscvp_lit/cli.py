@@ -11,6 +11,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import sys
 import time
 import traceback
@@ -33,6 +34,14 @@ from mscvp_lit.config import (
     validate_config,
 )
 from mscvp_lit.data.io import DataFormatError, atomic_open
+from mscvp_lit.run_guards import (
+    RunDirInUse,
+    check_output_dir,
+    check_run_mode,
+    command_line,
+    keep_csv_history,
+    run_status,
+)
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -150,12 +159,20 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     run got, for the failure record.
     """
     import lightning as L
+    from lightning.pytorch.loggers import CSVLogger
 
     from mscvp_lit.preflight import check_run_inputs
 
     progress = progress if progress is not None else _Progress()
     start = time.perf_counter()
     output_dir = Path(cfg.paths.output_dir)
+    check_run_mode(_choice("table"), _is_multirun(), _task_overrides())
+    check_output_dir(
+        output_dir,
+        overwrite=bool(cfg.get("overwrite")) or _skip_done(cfg),
+        ckpt_path=cfg.get("ckpt_path"),
+        train=bool(cfg.get("train")),
+    )
     output_dir.mkdir(parents=True, exist_ok=True)
     validate_config(cfg)
     if _is_rank_zero():
@@ -170,6 +187,9 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     progress.callbacks = callbacks
     check_run_inputs(datamodule, model, callbacks, train=bool(cfg.get("train")), test=bool(cfg.get("test")))
     loggers = instantiate_collection(cfg, "logger")
+    if cfg.get("train") and cfg.get("ckpt_path") is not None:  # a resume: keep the earlier CSV rows
+        for kept in keep_csv_history([Path(lg.log_dir) for lg in loggers if isinstance(lg, CSVLogger)]):
+            log.warning("resumed run: the earlier CSV history is kept as %s", kept)
     trainer = instantiate_node(
         cfg, "trainer", callbacks=callbacks, logger=loggers or False, default_root_dir=str(output_dir)
     )
@@ -213,6 +233,10 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     return payload
 
 
+def _skip_done(cfg: DictConfig) -> bool:
+    return bool(OmegaConf.select(cfg, "sweep.skip_done", default=False))
+
+
 def _task_overrides() -> list[str]:
     try:
         return list(HydraConfig.get().overrides.task)
@@ -241,6 +265,8 @@ def _print_summary(payload: dict[str, Any], output_dir: Path) -> None:
 
 
 def _write_failure(cfg: DictConfig, err: BaseException, progress: _Progress | None = None) -> None:
+    if isinstance(err, RunDirInUse):  # the earlier run's metrics.json stays as it is
+        return
     try:
         output_dir = Path(cfg.paths.output_dir)
         output_dir.mkdir(parents=True, exist_ok=True)
@@ -293,6 +319,31 @@ def user_message(err: BaseException, saved: Path | None = None) -> str:
     return f"mscvp_lit: error: {message}."
 
 
+def _stored_objective(output_dir: Path) -> float | None:
+    try:
+        metrics = json.loads((output_dir / "metrics.json").read_text()).get("metrics") or {}
+    except (OSError, ValueError, AttributeError):
+        return None
+    value = metrics.get("test/mae", metrics.get("val/mae"))
+    return None if value is None else float(value)
+
+
+def interrupt_message(cfg: DictConfig, progress: _Progress) -> str:
+    """One line for Ctrl-C: the checkpoint written and the exact command that resumes from it."""
+    saved = progress.exception_checkpoint()
+    step = getattr(progress.trainer, "global_step", None)
+    where = f" at step {step}" if step is not None else ""
+    if saved is None:
+        return f"mscvp_lit: interrupted{where}; no checkpoint was written (training had not started)."
+    kept = [o for o in _task_overrides() if not o.startswith(("ckpt_path=", "overwrite="))]
+    resume = command_line([*kept, f"ckpt_path={saved}", f"hydra.run.dir={cfg.paths.output_dir}"])
+    return f"mscvp_lit: interrupted{where}; checkpoint written: {saved}; resume with: {resume}"
+
+
+def _interrupted(progress: _Progress) -> bool:
+    return bool(getattr(progress.trainer, "interrupted", False))
+
+
 @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="main")
 def _app(cfg: DictConfig) -> float | None:
     """The Hydra task; returns the final test (or val) MAE for Hydra sweepers."""
@@ -300,9 +351,21 @@ def _app(cfg: DictConfig) -> float | None:
     from mscvp_lit.models.module import NonFiniteLossError
 
     _quiet_libraries()
+    output_dir = Path(cfg.paths.output_dir)
+    if _skip_done(cfg) and run_status(output_dir) == "ok":
+        print(f"mscvp_lit: {output_dir} is done (metrics.json: ok): skipped (sweep.skip_done=true)")
+        return _stored_objective(output_dir)
     progress = _Progress()
     try:
         payload = run(cfg, progress)
+    except (KeyboardInterrupt, SystemExit) as err:
+        # Lightning turns Ctrl-C during fit/test into sys.exit(1) after its on_exception hooks
+        if isinstance(err, SystemExit) and not _interrupted(progress):
+            raise
+        _write_failure(cfg, KeyboardInterrupt("interrupted (Ctrl-C)"), progress)
+        _close_wandb()
+        print(interrupt_message(cfg, progress), file=sys.stderr)
+        raise SystemExit(130) from None
     except (ConfigError, DataFormatError, CheckpointError, NonFiniteLossError) as err:
         _write_failure(cfg, err, progress)
         _close_wandb()
@@ -347,6 +410,27 @@ def describe_compose_error(err: BaseException) -> str:
     return "; ".join(lines) or type(err).__name__
 
 
+def check_launcher(argv: list[str]) -> str | None:
+    """``hydra/launcher=slurm`` on a machine without SLURM: what to do instead (None when fine)."""
+    chosen = [a.split("=", 1)[1] for a in argv if a.startswith("hydra/launcher=")]
+    if not chosen or "slurm" not in chosen[-1] or shutil.which("sbatch") or shutil.which("srun"):
+        return None
+    return (
+        f"hydra/launcher={chosen[-1]} submits the jobs to SLURM, but sbatch/srun are not on this machine's "
+        "PATH: run the command on the cluster's login node, or use hydra/launcher=local (parallel jobs "
+        "here) or no launcher (one job after another)"
+    )
+
+
+def describe_os_error(err: OSError) -> str:
+    """One line for a file the app could not create or open: which, why, and the usual fix."""
+    where = f" {err.filename}" if err.filename else ""
+    return (
+        f"cannot use{where} ({err.strerror or err}); when it is the run's output folder, choose a writable "
+        "one: hydra.run.dir=DIR (hydra.sweep.dir=DIR with -m)"
+    )
+
+
 def main() -> None:
     """``python -m mscvp_lit``: the Hydra app. A configuration Hydra cannot compose stops it with one
     paragraph and exit status 2, like every other configuration or data error (``HYDRA_FULL_ERROR=1``
@@ -354,12 +438,23 @@ def main() -> None:
     user_full_error = "HYDRA_FULL_ERROR" in os.environ
     if not user_full_error:
         os.environ["HYDRA_FULL_ERROR"] = "1"  # composition errors then reach this function
+    from mscvp_lit.sweep_report import last_sweep_failed
+
+    launcher_problem = check_launcher(sys.argv[1:])
+    if launcher_problem is not None:
+        print(f"mscvp_lit: error: {launcher_problem}", file=sys.stderr)
+        raise SystemExit(2)
     try:
         _app()
     except (HydraException, OmegaConfBaseException) as err:
         if user_full_error:
             raise
         print(f"mscvp_lit: error: {describe_compose_error(err)}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except OSError as err:  # Hydra creating the run dir, or writing its .hydra/ files
+        if user_full_error:
+            raise
+        print(f"mscvp_lit: error: {describe_os_error(err)}", file=sys.stderr)
         raise SystemExit(2) from None
     except Exception:
         if user_full_error:
@@ -369,6 +464,8 @@ def main() -> None:
     finally:
         if not user_full_error:
             os.environ.pop("HYDRA_FULL_ERROR", None)
+    if last_sweep_failed():
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":

@@ -38,6 +38,8 @@ def validate_config(cfg: DictConfig) -> None:
     data = _get(cfg, "data")
     # built-in synthetic scenes are generated on first use, so their root need not exist yet
     generated = "synthetic" in str(_get(cfg, "data._target_")).lower()
+    if data is not None:
+        problems.extend(_data_root_problems(cfg, generated))
     if data is not None and not generated:
         # DTU may take its training and evaluation sets from separate roots
         split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
@@ -73,6 +75,30 @@ def validate_config(cfg: DictConfig) -> None:
         problems.append(f"ckpt_path={ckpt} is not a file")
     if problems:
         raise ConfigError("invalid configuration: " + "; ".join(problems) + ".")
+
+
+def _data_root_problems(cfg: DictConfig, generated: bool) -> list[str]:
+    """A data root in another layout than ``data=`` names (or the user's data given without ``data=``)."""
+    from mscvp_lit.data.detect import OPTION_OF_TARGET, root_problem, synthetic_root_problem
+
+    root = _get(cfg, "data.root")
+    if generated:
+        cache = _get(cfg, "paths.cache_dir")
+        if root is None:
+            return []
+        problem = synthetic_root_problem(Path(str(root)), None if cache is None else Path(str(cache)))
+        return [problem] if problem else []
+    option = OPTION_OF_TARGET.get(str(_get(cfg, "data._target_")).rpartition(".")[2])
+    if option is None:
+        return []
+    split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
+    roots = {k: v for k, v in split_roots.items() if v is not None} or {"root": root}
+    found = (
+        root_problem(option, f"data.{key}", Path(str(value)).expanduser())
+        for key, value in roots.items()
+        if value is not None
+    )
+    return [problem for problem in found if problem]
 
 
 def instantiate_node(cfg: DictConfig, key: str, **kwargs: Any) -> Any:

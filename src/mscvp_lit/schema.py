@@ -17,6 +17,14 @@ from hydra.core.config_store import ConfigStore
 SCHEMA_NAME = "app_schema"
 
 
+@dataclass
+class SweepConfig:
+    """``sweep.*``: how a multirun treats rows that already ran into its sweep dir."""
+
+    # skip the rows whose metrics.json says ok; failed and missing rows run again
+    skip_done: bool = False
+
+
 # Optional[...] rather than "X | None": OmegaConf reads these annotations at run time
 @dataclass
 class AppConfig:
@@ -30,6 +38,8 @@ class AppConfig:
     init_strict: bool = True
     seed: int = 42
     stop_on_nonfinite_loss: bool = True
+    overwrite: bool = False
+    sweep: SweepConfig = field(default_factory=SweepConfig)
     synthetic_layout: str = "dtu"
     experiment_name: Optional[str] = None  # noqa: UP045
     tags: list[str] = field(default_factory=list)

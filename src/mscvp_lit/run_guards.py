@@ -1,0 +1,95 @@
+"""Start-up refusals that keep a run from silently doing the wrong thing or losing earlier work:
+a ``table=`` sweep started without ``-m``, a run dir that already holds results, and the CSV history
+of a training that is resumed into its own dir."""
+
+from __future__ import annotations
+
+import json
+import shlex
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from mscvp_lit.config import ConfigError
+
+# what a finished run leaves in its dir (besides metrics.json with status ok)
+RESULT_FOLDERS = ("points", "depth")
+
+
+class RunDirInUse(ConfigError):
+    """The run dir holds an earlier run's results; nothing may be written there (no failure record)."""
+
+
+def command_line(overrides: Sequence[str], *, multirun: bool = False) -> str:
+    """``python -m mscvp_lit [-m] OVERRIDES`` with each override quoted for a shell."""
+    head = ["python", "-m", "mscvp_lit", *(["-m"] if multirun else [])]
+    return " ".join([*head, *(shlex.quote(o) for o in overrides)])
+
+
+def check_run_mode(table: str | None, multirun: bool, overrides: Sequence[str]) -> None:
+    """A ``table=`` config is a sweep of the table's rows: without ``-m`` Hydra would run one default
+    job named after the table. Raise :class:`ConfigError` with the command to use."""
+    if table is None or multirun:
+        return
+    raise ConfigError(
+        f"table={table} is a sweep over the table's rows and needs -m (without it one default job runs "
+        f"under the table's name): {command_line(overrides, multirun=True)}"
+    )
+
+
+def run_status(output_dir: Path) -> str | None:
+    """The ``status`` of ``output_dir/metrics.json`` (``ok`` / ``failed``), None without a readable one."""
+    try:
+        record: Any = json.loads((output_dir / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return str(record.get("status")) if isinstance(record, dict) else None
+
+
+def existing_results(output_dir: Path) -> list[str]:
+    """What an earlier run left in ``output_dir`` that a new one would overwrite."""
+    found = []
+    if run_status(output_dir) == "ok":
+        found.append("metrics.json")
+    for name in RESULT_FOLDERS:
+        folder = output_dir / name
+        if folder.is_dir() and any(folder.iterdir()):
+            found.append(f"{name}/")
+    return found
+
+
+def _is_inside(path: Path, folder: Path) -> bool:
+    path, folder = path.expanduser().resolve(), folder.expanduser().resolve()
+    return folder in path.parents
+
+
+def check_output_dir(output_dir: Path, *, overwrite: bool, ckpt_path: str | None, train: bool) -> None:
+    """Refuse a run dir holding results unless ``overwrite``; a training resumed from a checkpoint of
+    this dir continues its run and is allowed. Raises :class:`ConfigError` naming what is there."""
+    if overwrite:
+        return
+    if train and ckpt_path is not None and _is_inside(Path(ckpt_path), output_dir):
+        return
+    found = existing_results(output_dir)
+    if found:
+        raise RunDirInUse(
+            f"the run dir {output_dir} already holds results ({', '.join(found)}) that this run would "
+            "overwrite: choose another dir (hydra.run.dir=DIR) or add overwrite=true"
+        )
+
+
+def keep_csv_history(log_dirs: Sequence[Path]) -> list[Path]:
+    """Move each ``metrics.csv`` of a resumed run beside itself (``metrics.1.csv``, ``metrics.2.csv``, ...)
+    before the CSV logger, which starts the file anew, writes; returns the files kept."""
+    kept = []
+    for log_dir in log_dirs:
+        current = log_dir / "metrics.csv"
+        if not current.is_file():
+            continue
+        index = 1
+        while (log_dir / f"metrics.{index}.csv").exists():
+            index += 1
+        target = log_dir / f"metrics.{index}.csv"
+        current.rename(target)
+        kept.append(target)
+    return kept
