@@ -66,7 +66,8 @@ def test_trainer_options_instantiate(tmp_path: Path, trainer: str) -> None:
 def test_default_callbacks_instantiate(tmp_path: Path) -> None:
     cfg = compose_app([], tmp_path)
     names = {type(c).__name__ for c in instantiate_collection(cfg, "callbacks")}
-    assert {"ModelCheckpoint", "RichProgressBar", "TestTimeExport"} <= names
+    assert {"ModelCheckpoint", "TestTimeExport"} <= names
+    assert names & {"RichProgressBar", "PlainProgress"}  # Rich on a terminal, plain lines otherwise
 
 
 @pytest.mark.parametrize("net", [p for p in _options("model/net")])

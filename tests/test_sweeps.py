@@ -35,7 +35,7 @@ def run_app(args: Sequence[str], timeout: float) -> subprocess.CompletedProcess[
     )
 
 
-def run_collector(sweep_dir: Path) -> list[dict[str, str]]:
+def run_collector(sweep_dir: Path, table: str) -> list[dict[str, str]]:
     result = subprocess.run(
         [sys.executable, "-m", "mscvp_lit.tables", "collect", str(sweep_dir)],
         cwd=REPO,
@@ -45,7 +45,7 @@ def run_collector(sweep_dir: Path) -> list[dict[str, str]]:
         check=False,
     )
     assert result.returncode == 0, result.stderr
-    return list(csv.DictReader((sweep_dir / "table.csv").read_text().splitlines()))
+    return list(csv.DictReader((sweep_dir / f"{table}.csv").read_text().splitlines()))
 
 
 def job_dirs(sweep_dir: Path) -> list[Path]:
@@ -120,7 +120,10 @@ def test_table4_sweep_launches_its_ten_jobs_in_order(tmp_path: Path) -> None:
     result = run_app(
         ["-m", "table=table4", "train=false", "test=false", f"hydra.sweep.dir={sweep_dir}"], timeout=600
     )
-    assert result.returncode == 0, result.stderr[-3000:]
+    # every row failed: the end-of-sweep report lists them and the exit status says so
+    assert result.returncode == 1, result.stderr[-3000:]
+    assert "0 ok, 10 failed, 0 not run" in result.stdout, result.stdout[-3000:]
+    assert "sweep.skip_done=true" in result.stdout
     launched = re.findall(r"#(\d+) : experiment=(\S+)", result.stdout + result.stderr)
     order = [name for _, name in sorted((int(i), name) for i, name in launched)]
     assert len(order) == 10
@@ -150,7 +153,7 @@ def test_table3_smoke_sweep_fills_all_six_rows(tmp_path: Path) -> None:
         "4_ablation_ms_u2net_seed42",
         "5_ablation_ours_seed42",
     ]
-    rows = run_collector(sweep_dir)
+    rows = run_collector(sweep_dir, "table3")
     assert [row["experiment"] for row in rows] == [
         name.split("_", 1)[1].rsplit("_seed", 1)[0] for name in names
     ]
@@ -183,7 +186,7 @@ def test_table4_evaluation_reuses_the_training_checkpoint(tmp_path: Path) -> Non
     assert evaluation["test_num_levels"] == 6
     assert evaluation["test_seconds_per_view"] > 0
     assert not (sweep_dir / "table4_eval_40x32_50x37_seed42" / "checkpoints").exists(), "evaluation trained"
-    rows = {row["experiment"]: row for row in run_collector(sweep_dir)}
+    rows = {row["experiment"]: row for row in run_collector(sweep_dir, "table4")}
     assert rows["table4_eval_40x32_50x37"]["status"] == "ok"
     assert float(rows["table4_eval_40x32_50x37"]["mem_mb_mean"]) > 0
     assert rows["table4_eval_20x16_50x37"]["status"] == "missing"

@@ -298,9 +298,13 @@ def test_cli_writes_table_csv_and_infers_the_table(
     assert tables_main(["collect", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("### Table 3")
-    lines = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
+    lines = list(csv.DictReader((tmp_path / "table3.csv").read_text().splitlines()))
     assert len(lines) == 6
-    assert not list(tmp_path.glob(".table.csv.*")), "temporary file left behind"
+    assert not list(tmp_path.glob(".table3.csv.*")), "temporary file left behind"
+    # another table of the same sweep dir goes to its own file; the first stays as it was
+    first = (tmp_path / "table3.csv").read_text()
+    assert tables_main(["collect", str(tmp_path), "--table", "table4"]) == 0
+    assert (tmp_path / "table4.csv").is_file() and (tmp_path / "table3.csv").read_text() == first
 
 
 def test_cli_uses_the_sweeps_table_choice(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -322,4 +326,4 @@ def test_cli_errors_are_readable(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert "pass --table" in capsys.readouterr().err
     assert tables_main(["collect", str(tmp_path), "--table", "table9"]) == 2
     assert "unknown table 'table9'" in capsys.readouterr().err
-    assert not (tmp_path / "table.csv").exists()
+    assert not list(tmp_path.glob("*.csv"))

@@ -138,4 +138,4 @@ def test_tables_collect_reads_the_packaged_paper_tables(installed: Installed) ->
     assert completed.returncode == 0, completed.stderr[-4000:]
     assert completed.stdout.startswith("### Table 1")
     assert "0.328" in completed.stdout  # the published "Ours" overall
-    assert (sweep / "table.csv").is_file()
+    assert (sweep / "table1.csv").is_file()

@@ -11,6 +11,7 @@ import json
 import logging
 import math
 import os
+import re
 import shutil
 import sys
 import time
@@ -42,6 +43,7 @@ from mscvp_lit.run_guards import (
     keep_csv_history,
     run_status,
 )
+from mscvp_lit.run_summary import empty_cloud_warnings, print_summary
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -52,6 +54,8 @@ def _quiet_libraries() -> None:
         logging.getLogger(name).setLevel(logging.WARNING)
     warnings.filterwarnings("ignore", message=".*does not have many workers.*")
     warnings.filterwarnings("ignore", message=".*LeafSpec.*")
+    # CPU-only runs: torch warns that pinned memory needs an accelerator; nothing to act on
+    warnings.filterwarnings("ignore", message=".*pin_memory.*")
     warnings.filterwarnings("ignore", message=".*`isinstance\\(treespec, LeafSpec\\)`.*")
 
 
@@ -209,7 +213,10 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     test_seconds_per_view = None
     if cfg.get("test"):
         reset_peak_memory()
-        trainer.test(model=model, datamodule=datamodule, ckpt_path=_checkpoint_to_test(trainer, cfg))
+        # verbose=False: the summary below is the one table of results
+        trainer.test(
+            model=model, datamodule=datamodule, ckpt_path=_checkpoint_to_test(trainer, cfg), verbose=False
+        )
         metrics.update({k: v for k, v in trainer.callback_metrics.items() if k.startswith("test/")})
         test_seconds_per_view = model.test_seconds_per_view
     peak_bytes, peak_kind = peak_memory()
@@ -226,10 +233,11 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
         "test_num_levels": model.test_num_levels or getattr(model.net, "num_levels", None),
         "config_overrides": _task_overrides(),
         "global_step": int(trainer.global_step),
+        "warnings": empty_cloud_warnings(callbacks) if cfg.get("test") else [],
     }
     if trainer.is_global_zero:
         _write_json_atomic(output_dir / "metrics.json", payload)
-        _print_summary(payload, output_dir)
+        print_summary(payload, output_dir)
     return payload
 
 
@@ -242,26 +250,6 @@ def _task_overrides() -> list[str]:
         return list(HydraConfig.get().overrides.task)
     except ValueError:
         return []
-
-
-def _print_summary(payload: dict[str, Any], output_dir: Path) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=f"mscvp_lit: {payload['experiment'] or 'run'} ({output_dir})", show_lines=False)
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    for key, value in payload["metrics"].items():
-        if "/stage" in key:
-            continue
-        table.add_row(key, "n/a" if value is None else f"{value:.4f}")
-    table.add_row("wall time (s)", f"{payload['wall_time_s']:.1f}")
-    table.add_row(
-        f"peak memory ({payload['peak_memory_kind']}, MB)", f"{payload['peak_memory_bytes'] / 2**20:.0f}"
-    )
-    if payload["test_seconds_per_view"] is not None:
-        table.add_row("test seconds per view", f"{payload['test_seconds_per_view']:.3f}")
-    Console(stderr=False).print(table)
 
 
 def _write_failure(cfg: DictConfig, err: BaseException, progress: _Progress | None = None) -> None:
@@ -387,6 +375,29 @@ def _app(cfg: DictConfig) -> float | None:
 _DETAIL_PREFIXES = ("full_key:", "object_type=", "reference_type=", "Set the environment variable")
 
 
+def _describe_unknown_key(err: BaseException) -> str | None:
+    """``trainer.max_epoch=3``: the closest key of the composed node and the override that sets it
+    (Hydra's own advice, ``+trainer.max_epoch=3``, adds a key that the component then refuses)."""
+    cause = err.__cause__
+    parent = getattr(cause, "parent_node", None)
+    key, full_key = getattr(cause, "key", None), getattr(cause, "full_key", None)
+    given = re.search(r"Could not override '([^']+)'.*?use \+\1=(.*)$", str(err), re.S)
+    if not isinstance(parent, DictConfig) or key is None or not full_key or given is None:
+        return None
+    override, value = given.group(1), given.group(2).strip()
+    depth = len(re.sub(r"\[(\d+)\]", r".\1", str(full_key)).split(".")) - 1  # levels[0] -> levels.0
+    parts = override.split(".")
+    prefix, rest = ".".join(parts[:depth]), parts[depth + 1 :]
+    keys = sorted(str(k) for k in parent)
+    where = prefix or "the top level"
+    close = difflib.get_close_matches(str(key), keys, n=1)
+    if close:
+        fixed = ".".join([*parts[:depth], close[0], *rest])
+        return f"{override}={value}: {where} has no key '{key}'; did you mean {fixed}={value}?"
+    shown = ", ".join(keys[:25]) + (", ..." if len(keys) > 25 else "")
+    return f"{override}={value}: {where} has no key '{key}'; its keys: {shown}"
+
+
 def describe_compose_error(err: BaseException) -> str:
     """One line for a configuration Hydra could not compose (unknown option, wrong type, bad key)."""
     if isinstance(err, MissingConfigException) and err.missing_cfg_file and err.options:
@@ -396,6 +407,9 @@ def describe_compose_error(err: BaseException) -> str:
             close = difflib.get_close_matches(name, options, n=1)
             guess = f" (did you mean {group}={close[0]}?)" if close else ""
             return f"unknown {group} '{name}'{guess}; choose one of: {', '.join(options)}"
+    unknown = _describe_unknown_key(err)
+    if unknown is not None:
+        return unknown
     lines = []
     for part in (err, err.__cause__):
         if part is None:

@@ -30,6 +30,8 @@ def _get(cfg: DictConfig, key: str) -> Any:
 
 def validate_config(cfg: DictConfig) -> None:
     """Check the composed config once at start-up; raise :class:`ConfigError` listing every problem."""
+    from mscvp_lit.config_types import type_problems
+
     problems: list[str] = []
     for group in ("data", "model", "trainer"):
         node = _get(cfg, group)
@@ -73,6 +75,17 @@ def validate_config(cfg: DictConfig) -> None:
     ckpt = cfg.get("ckpt_path")
     if ckpt is not None and not Path(str(ckpt)).expanduser().is_file():
         problems.append(f"ckpt_path={ckpt} is not a file")
+    accelerator = str(_get(cfg, "trainer.accelerator") or "").lower()
+    if accelerator in ("gpu", "cuda"):
+        import torch
+
+        if not torch.cuda.is_available():
+            problems.append(
+                f"trainer.accelerator={accelerator} (trainer=gpu) but no CUDA GPU is visible on this "
+                "machine: drop trainer=gpu (the default trainer picks what is there) or set "
+                "trainer.accelerator=cpu"
+            )
+    problems.extend(type_problems(cfg, ("data", "model", "trainer", "callbacks", "logger")))
     if problems:
         raise ConfigError("invalid configuration: " + "; ".join(problems) + ".")
 

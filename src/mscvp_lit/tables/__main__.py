@@ -2,7 +2,8 @@
 
 Reads every job's metrics.json (and .hydra config/overrides) under SWEEP_DIR, prints the table in
 the paper's layout as markdown (published numbers beside reproduced ones) and writes
-``SWEEP_DIR/table.csv``. Exit status 0 when the table was written (whatever the runs' status), 2 on
+``SWEEP_DIR/<table>.csv`` (``table3.csv``, ``table4.csv``: one file per table, so collecting another
+table of the same sweep dir never overwrites the first). Exit status 0 when the table was written (whatever the runs' status), 2 on
 bad input.
 """
 
@@ -47,11 +48,11 @@ def choose_table(sweep_dir: Path, jobs: Sequence[JobRecord], paper_dir: Path, re
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m mscvp_lit.tables", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    c = sub.add_parser("collect", help="print a paper table from a sweep directory and write table.csv")
+    c = sub.add_parser("collect", help="print a paper table from a sweep directory and write <table>.csv")
     c.add_argument("sweep_dir", type=Path, help="the sweep's directory (hydra.sweep.dir)")
     c.add_argument("--table", default=None, help="table1 ... table4 (default: from the sweep)")
     c.add_argument("--paper-dir", type=Path, default=None, help="directory of the published-table CSVs")
-    c.add_argument("--output", type=Path, default=None, help="CSV to write (default: SWEEP_DIR/table.csv)")
+    c.add_argument("--output", type=Path, default=None, help="CSV to write (default: SWEEP_DIR/<table>.csv)")
     return parser
 
 
@@ -65,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (SweepDirError, PaperTableError) as err:
         print(f"mscvp_lit.tables: error: {err}", file=sys.stderr)
         return 2
-    output = args.output if args.output is not None else args.sweep_dir / "table.csv"
+    output = args.output if args.output is not None else args.sweep_dir / f"{name}.csv"
     write_atomic(output, to_csv_text(table))
     sys.stdout.write(to_markdown(table))
     print(f"\n(written {output}; {len(jobs)} job(s) read from {args.sweep_dir})")
