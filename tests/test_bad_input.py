@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mscvp_lit.data import BadSampleWarning, DataFormatError, DTUDataModule, MVSDataset
-from mscvp_lit.data.io import read_pfm, write_pfm
+from mscvp_lit.data.io import read_pair_file, read_pfm, write_pair_file, write_pfm
 from mscvp_lit.data.layouts import DTUTestLayout, DTUTrainLayout
 from mscvp_lit.data.synthetic import SyntheticParams, generate
 
@@ -206,6 +206,17 @@ def test_too_few_source_views(root: Path) -> None:
         build(root, num_views=6)
     with pytest.raises(ValueError, match="no valid samples"), pytest.warns(BadSampleWarning):
         build(root, "skip", num_views=6)
+
+
+def test_too_few_sources_suggests_a_view_count_that_fits_every_view(root: Path) -> None:
+    """View 0 is the first short one, view 2 the shortest: the hint must fit view 2 as well."""
+    pair_path = root / "Cameras" / "pair.txt"
+    pairs = read_pair_file(pair_path)
+    pairs[2] = pairs[2][:1]
+    write_pair_file(pair_path, pairs)
+    with pytest.raises(DataFormatError, match="view 0 has 4 source views") as info:
+        build(root, num_views=6)
+    assert "data.train_views=2 or less: the fewest sources of a view in pair.txt is 1" in str(info.value.hint)
 
 
 def test_missing_depth_folder_for_training(root: Path) -> None:

@@ -77,3 +77,20 @@ def test_range_figure_rejects_bad_arguments() -> None:
         depth_range_figure([])
     with pytest.raises(ValueError, match="row_fraction"):
         depth_range_figure(_levels(), row_fraction=1.5)
+
+
+def test_preview_panel_is_at_least_320_wide_over_its_colour_bar() -> None:
+    from mscvp_lit.visualization import colour_bar, preview_panel
+
+    depth = np.linspace(500.0, 900.0, 48 * 64).reshape(48, 64)
+    rgb = colorize_depth(depth, 500.0, 900.0)
+    panel = preview_panel(rgb, 500.0, 900.0, cv2.COLORMAP_TURBO, "depth")
+    assert panel.shape[1] == 320 and panel.shape[0] == 48 * 5 + colour_bar(320, 0, 1, 0, "x").shape[0]
+    # whole-factor nearest enlargement: each map pixel is a 5x5 block of its colour
+    assert (panel[:5, :5] == rgb[0, 0]).all() and (panel[235:240, 315:320] == rgb[-1, -1]).all()
+    # the bar runs from the colour of vmin (left) to that of vmax (right)
+    bar = panel[48 * 5 + 2]
+    assert (np.abs(bar[0].astype(int) - colorize_depth(np.array([[500.0]]), 500, 900)[0, 0]) <= 2).all()
+    assert (np.abs(bar[-1].astype(int) - colorize_depth(np.array([[900.0]]), 500, 900)[0, 0]) <= 2).all()
+    wide = np.zeros((10, 400, 3), np.uint8)
+    assert preview_panel(wide, 0, 1, cv2.COLORMAP_JET, "e").shape[1] == 400  # never shrunk

@@ -60,6 +60,41 @@ def colorize_error(depth: np.ndarray, depth_gt: np.ndarray, mask: np.ndarray, vm
     return colorize(error, 0.0, vmax, valid=np.asarray(mask, bool), colormap=cv2.COLORMAP_JET)
 
 
+PREVIEW_MIN_WIDTH = 320
+_BAR_HEIGHT = 14
+_LABEL_HEIGHT = 22
+
+
+def colour_bar(width: int, vmin: float, vmax: float, colormap: int, label: str) -> np.ndarray:
+    """A horizontal colour bar [_BAR_HEIGHT + _LABEL_HEIGHT, width, 3] (RGB uint8) from ``vmin`` (left)
+    to ``vmax`` (right), with both values and ``label`` written under it."""
+    ramp = np.tile(np.linspace(0.0, 1.0, width), (_BAR_HEIGHT, 1))
+    bar = colorize(ramp, 0.0, 1.0, colormap=colormap)
+    text = np.full((_LABEL_HEIGHT, width, 3), 255, np.uint8)
+    low, high = f"{vmin:.4g}", f"{vmax:.4g}"
+    _put_text(text, low, (2, 15), 0.4)
+    (label_w, _), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)
+    (high_w, _), _ = cv2.getTextSize(high, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)
+    _put_text(text, label, (max((width - label_w) // 2, 0), 15), 0.4)
+    _put_text(text, high, (max(width - high_w - 2, 0), 15), 0.4)
+    return np.concatenate([bar, text], axis=0)
+
+
+def preview_panel(
+    rgb: np.ndarray,
+    vmin: float,
+    vmax: float,
+    colormap: int,
+    label: str,
+    min_width: int = PREVIEW_MIN_WIDTH,
+) -> np.ndarray:
+    """A colourised map [H,W,3] enlarged by a whole factor (nearest, pixels stay visible) to at least
+    ``min_width`` wide, over its colour bar: RGB uint8 [k*H + 36, k*W, 3]."""
+    factor = max(1, -(-min_width // rgb.shape[1]))
+    big = np.repeat(np.repeat(rgb, factor, axis=0), factor, axis=1)
+    return np.concatenate([big, colour_bar(big.shape[1], vmin, vmax, colormap, label)], axis=0)
+
+
 def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     """Write an RGB uint8 image atomically (temp file + rename)."""
     path = Path(path)

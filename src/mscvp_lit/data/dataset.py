@@ -216,13 +216,16 @@ class MVSDataset(Dataset):
         lines = pair_line_numbers(pair_path)
         samples = []
         need = self.num_views - 1
+        # the suggested view count must work for every reference view of the scan, not just this one
+        fewest = min((len(sources) for sources in self._pairs[scan].values()), default=0)
         for ref, sources in self._pairs[scan].items():
             if len(sources) < need:
                 too_few = DataFormatError(
                     pair_path,
                     f"scan {scan}: view {ref} has {len(sources)} source views, {need} needed",
                     lines[ref],
-                    hint=f"use fewer views per sample ({self._views_key}={len(sources) + 1} or less), or "
+                    hint=f"use fewer views per sample ({self._views_key}={fewest + 1} or less: the fewest "
+                    f"sources of a view in {pair_path.name} is {fewest}), or "
                     "set data.on_bad_sample=skip to leave out the reference views with too few sources",
                 )
                 self._problem(too_few, len(layout.lights))

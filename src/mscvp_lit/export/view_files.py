@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from mscvp_lit.data.io import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
@@ -16,6 +17,7 @@ from mscvp_lit.visualization import (
     colorize_depth,
     colorize_error,
     depth_range_figure,
+    preview_panel,
     write_png,
 )
 
@@ -58,16 +60,25 @@ class ViewFiles:
             write_cam_file(layout.camera(scan, view), camera)
         if self.images:
             write_image(layout.image(scan, view), record.image)
-        if self.previews:
+        if self.previews:  # at least 320 px wide, over a colour bar with its scale
+            low, high = record.depth_min, record.depth_max
+            depth = colorize_depth(record.depth, low, high)
             write_png(
                 layout.preview(scan, view, "depth"),
-                colorize_depth(record.depth, record.depth_min, record.depth_max),
+                preview_panel(depth, low, high, cv2.COLORMAP_TURBO, "depth"),
             )
-            write_png(layout.preview(scan, view, "confidence"), colorize_confidence(record.confidence))
+            confidence = colorize_confidence(record.confidence)
+            write_png(
+                layout.preview(scan, view, "confidence"),
+                preview_panel(confidence, 0.0, 1.0, cv2.COLORMAP_INFERNO, "confidence"),
+            )
             if record.depth_gt is not None and (record.depth_gt > 0).any():
-                vmax = self.error_vmax or 0.02 * (record.depth_max - record.depth_min)
+                vmax = self.error_vmax or 0.02 * (high - low)
                 error = colorize_error(record.depth, record.depth_gt, record.depth_gt > 0, vmax)
-                write_png(layout.preview(scan, view, "error"), error)
+                write_png(
+                    layout.preview(scan, view, "error"),
+                    preview_panel(error, 0.0, vmax, cv2.COLORMAP_JET, "|depth error|"),
+                )
         if not record.levels:
             return None
         figure = depth_range_figure(
