@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from omegaconf import OmegaConf, open_dict
+from omegaconf import OmegaConf
 
 from helpers import run_cli
 from mscvp_lit import sweep_report
@@ -64,9 +64,9 @@ def test_a_job_dir_without_metrics_did_not_finish(tmp_path: Path) -> None:
 
 def test_the_plan_of_a_table_sweep(tmp_path: Path) -> None:
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
-        cfg = compose("main", overrides=["table=table3", "seed=1,2"], return_hydra_config=True)
-    with open_dict(cfg):
-        cfg.hydra.overrides.task = ["table=table3", "seed=1,2"]
+        cfg = compose("main", overrides=["table=table3"], return_hydra_config=True)
+    OmegaConf.set_readonly(cfg.hydra, False)
+    cfg.hydra.overrides.task = ["table=table3", "seed=1,2"]  # what -m table=table3 seed=1,2 records
     jobs = planned_jobs(cfg)
     assert jobs is not None and len(jobs) == 12
     assert jobs[0] == ["experiment=ablation_cvp", "table=table3", "seed=1"]

@@ -152,10 +152,7 @@ def test_table_without_multirun_gives_the_command(tmp_path: Path) -> None:
 
 
 def test_the_app_refuses_table_without_multirun_before_writing(tmp_path: Path) -> None:
-    cfg = compose_app(["table=table3", "debug=smoke"], tmp_path / "run")
-    with open_dict(cfg):
-        cfg.hydra.overrides.task = ["table=table3", "debug=smoke"]
-    HydraConfig.instance().set_config(cfg)
+    cfg = compose_app(["table=table3", "debug=smoke"], tmp_path / "run")  # hydra.overrides.task too
     with pytest.raises(ConfigError, match="python -m mscvp_lit -m table=table3 debug=smoke"):
         cli.run(cfg)
     assert not (tmp_path / "run").exists()
@@ -219,10 +216,7 @@ def test_a_resume_keeps_the_csv_history(tmp_path: Path) -> None:
 
 
 def test_interrupt_message_names_the_checkpoint_and_the_resume_command(tmp_path: Path) -> None:
-    cfg = compose_app(["debug=smoke"], tmp_path / "run")
-    with open_dict(cfg):
-        cfg.hydra.overrides.task = ["debug=smoke", "ckpt_path=/old.ckpt"]
-    HydraConfig.instance().set_config(cfg)
+    cfg = compose_app(["debug=smoke", "ckpt_path=/old.ckpt"], tmp_path / "run")
     saver = FitExceptionCheckpoint(tmp_path / "run" / "checkpoints")
     saver.ckpt_path.parent.mkdir(parents=True)
     saver.ckpt_path.write_bytes(b"x")
