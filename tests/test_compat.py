@@ -197,6 +197,20 @@ def test_convert_rejects_bad_input(tmp_path: Path) -> None:
     assert not (tmp_path / "o.ckpt").exists()
 
 
+def test_convert_reads_the_fixture_state_dict_and_names_the_right_variant(tmp_path: Path) -> None:
+    """The fixtures keep the state dict under ``state_dict`` beside provenance notes."""
+    weights = FIXTURES / "mscvp_mvsnet_weights.pt"
+    if not weights.is_file():
+        pytest.skip(f"official fixture {weights} is not available")
+    out = tmp_path / "converted.ckpt"
+    assert compat_main(["convert", str(weights), str(out), "--variant", "mscvp_mvsnet"]) == 0
+    assert all(k.startswith("net.") for k in torch.load(out, weights_only=True)["state_dict"])
+    with pytest.raises(
+        RuntimeError, match=r"and \d+ more.*looks like a mscvp_mvsnet state dict: use --variant"
+    ):
+        convert_official_checkpoint(weights, tmp_path / "o.ckpt", "cvp_mvsnet")
+
+
 @pytest.mark.parametrize("net_config", ["cvp_official", "mscvp_official"])
 def test_faithful_config_network_reproduces_test_fixture(net_config: str) -> None:
     from hydra import compose, initialize_config_dir

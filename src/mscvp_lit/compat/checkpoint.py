@@ -20,7 +20,8 @@ FAITHFUL_NET_CONFIG = {"cvp_mvsnet": "cvp_official", "mscvp_mvsnet": "mscvp_offi
 
 
 def load_official_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a legacy official checkpoint ``{'epoch', 'model', 'optimizer'}`` (or a bare state dict).
+    """Read a legacy official checkpoint ``{'epoch', 'model', 'optimizer'}`` (or a bare state dict, or one
+    under ``state_dict`` beside notes of its provenance).
 
     These files are plain pickles written by ``torch.save`` in the official training scripts, so this
     explicit legacy path uses ``torch.load(weights_only=False)``, which can execute code from the file:
@@ -42,6 +43,10 @@ def load_official_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
         return {"epoch": data.get("epoch"), "model": data["model"], "optimizer": data.get("optimizer")}
     if isinstance(data, dict) and data and all(isinstance(v, torch.Tensor) for v in data.values()):
         return {"epoch": None, "model": data, "optimizer": None}
+    # a state dict saved with its provenance, {"state_dict": ..., <notes>} (e.g. the official fixtures)
+    nested = data.get("state_dict") if isinstance(data, dict) else None
+    if isinstance(nested, dict) and nested and all(isinstance(v, torch.Tensor) for v in nested.values()):
+        return {"epoch": data.get("epoch"), "model": nested, "optimizer": None}
     raise ValueError(
         f"{path} holds neither an official checkpoint {{'epoch', 'model', 'optimizer'}} nor a state dict"
     )

@@ -40,10 +40,24 @@ def official_to_project_state_dict(
             renamed[ours] = value  # type: ignore[assignment]
     missing = [project_to_official_key(variant, k) or k for k in expected if k not in renamed]
     if missing or unexpected:
+        keys = [str(k).removeprefix("module.") for k in state_dict]
+        # the other variant's file: MSCVP-MVSNet adds the long-range regulariser to CVP-MVSNet's keys
+        other = "mscvp_mvsnet" if any(k.startswith("cost_reg_longrange.") for k in keys) else "cvp_mvsnet"
+        official = any(k.startswith("featurePyramid.") for k in keys)
+        advice = (
+            f"; it looks like a {other} state dict: use --variant {other}"
+            if official and other != variant
+            else ""
+        )
         raise RuntimeError(
-            f"official {variant} state dict does not match: missing keys {missing}, unexpected keys {unexpected}"
+            f"official {variant} state dict does not match: missing keys {missing[:4]}{_more(missing)}, "
+            f"unexpected keys {unexpected[:4]}{_more(unexpected)}{advice}"
         )
     return renamed
+
+
+def _more(keys: list[str], shown: int = 4) -> str:
+    return f" and {len(keys) - shown} more" if len(keys) > shown else ""
 
 
 class OfficialModel(nn.Module):
