@@ -41,3 +41,23 @@ def test_unknown_target_names_the_component(tmp_path: Path) -> None:
     assert "Traceback" not in message
     failed = (tmp_path / "metrics.json").read_text()
     assert '"status": "failed"' in failed
+
+
+def test_unwritable_run_dir_is_one_line(tmp_path: Path) -> None:
+    """Hydra creates the run dir before the app runs: its OSError, too, is one line with the fix."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    result = run_cli("debug=smoke", f"hydra.run.dir={blocker}/run", timeout=120)
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr[-3000:]
+    assert lines[0].startswith(f"mscvp_lit: error: cannot use {blocker}") and "hydra.run.dir=DIR" in lines[0]
+
+
+def test_nested_key_typo_suggests_the_key_not_a_plus(tmp_path: Path) -> None:
+    result = run_cli("trainer.max_epoch=3", f"hydra.run.dir={tmp_path}", timeout=120)
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert lines == [
+        "mscvp_lit: error: trainer.max_epoch=3: trainer has no key 'max_epoch'; did you mean trainer.max_epochs=3?"
+    ], result.stderr[-3000:]
