@@ -63,7 +63,7 @@ def test_unknown_group_option_lists_the_choices(override: str, guess: str) -> No
         ("test=nope", "test=nope: Value 'nope' is not a valid bool"),
         ("seed=abc", "seed=abc: Value 'abc' of type 'str' could not be converted to Integer"),
         ("init_strict=maybe", "init_strict=maybe"),
-        ("sed=3", "Key 'sed' not in 'AppConfig'"),
+        ("sed=3", "sed=3: the top level has no key 'sed'; did you mean seed=3?"),
     ],
 )
 def test_top_level_flags_are_typed(override: str, expected: str) -> None:

@@ -353,6 +353,10 @@ def test_plain_progress_lines(monkeypatch: pytest.MonkeyPatch) -> None:
     lines = out.getvalue().splitlines()
     # step 1 is skipped (not a multiple of 10, within every_s); step 10 after 5 s: 2 it/s, 90 steps left
     assert lines == ["training: 100 steps, epochs 2", "epoch 0 step 10/100 loss 2.5000 2.00 it/s ETA 0:00:45"]
+    trainer.num_test_batches = [2]
+    for batch_idx in (0, 1):
+        bar.on_test_batch_end(trainer, None, None, None, batch_idx)  # type: ignore[arg-type]
+    assert out.getvalue().splitlines()[2:] == ["test batch 2/2"]
 
 
 def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(

@@ -120,7 +120,8 @@ class PlainProgress(ProgressBar):
         batch_idx: int,
         dataloader_idx: int = 0,
     ) -> None:
-        total = self.total_test_batches_current_dataloader
+        counts = trainer.num_test_batches
+        total = counts[dataloader_idx] if dataloader_idx < len(counts) else math.inf
         if (batch_idx + 1) % self.every_n_steps == 0 or batch_idx + 1 == total:
             shown = int(total) if math.isfinite(total) else "?"
             self._write(trainer, f"test batch {batch_idx + 1}/{shown}")
