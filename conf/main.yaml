@@ -33,7 +33,8 @@ init_strict: true
 seed: 42
 # stop on a non-finite loss (false: skip that batch with a warning)
 stop_on_nonfinite_loss: true
-# a run dir that already holds results (metrics.json, points/, depth/) is refused unless overwrite=true;
+# a run dir that already holds results (metrics.json, checkpoints/, points/, depth/) is refused unless
+# overwrite=true;
 # resuming a training into its own dir (ckpt_path=<dir>/checkpoints/...) is not an overwrite
 overwrite: false
 sweep:

@@ -178,6 +178,16 @@ def test_a_run_dir_with_results_is_refused_unless_overwrite(tmp_path: Path) -> N
     check_output_dir(tmp_path / "new", overwrite=False, ckpt_path=None, train=True)
 
 
+def test_checkpoints_count_and_the_refusal_offers_the_resume(tmp_path: Path) -> None:
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "last.ckpt").write_bytes(b"x")
+    (tmp_path / "metrics.json").write_text(json.dumps({"status": "failed"}))
+    assert existing_results(tmp_path) == ["checkpoints/"]
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    with pytest.raises(RunDirInUse, match=rf"resume its training \(ckpt_path={last}\) or add overwrite=true"):
+        check_output_dir(tmp_path, overwrite=False, ckpt_path=None, train=True)
+
+
 def test_a_failed_record_alone_is_no_result(tmp_path: Path) -> None:
     (tmp_path / "metrics.json").write_text(json.dumps({"status": "failed"}))
     (tmp_path / "depth").mkdir()

@@ -12,8 +12,8 @@ from typing import Any
 
 from mscvp_lit.config import ConfigError
 
-# what a finished run leaves in its dir (besides metrics.json with status ok)
-RESULT_FOLDERS = ("points", "depth")
+# what a run leaves in its dir that a new one would replace (besides metrics.json with status ok)
+RESULT_FOLDERS = ("checkpoints", "points", "depth")
 
 
 class RunDirInUse(ConfigError):
@@ -72,9 +72,15 @@ def check_output_dir(output_dir: Path, *, overwrite: bool, ckpt_path: str | None
         return
     found = existing_results(output_dir)
     if found:
+        saved = [
+            p
+            for p in (output_dir / "checkpoints" / n for n in ("on_exception.ckpt", "last.ckpt"))
+            if p.is_file()
+        ]
+        resume = f", resume its training (ckpt_path={saved[0]})" if saved and train else ""
         raise RunDirInUse(
             f"the run dir {output_dir} already holds results ({', '.join(found)}) that this run would "
-            "overwrite: choose another dir (hydra.run.dir=DIR) or add overwrite=true"
+            f"overwrite: choose another dir (hydra.run.dir=DIR){resume} or add overwrite=true"
         )
 
 
