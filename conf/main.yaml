@@ -34,8 +34,7 @@ seed: 42
 # stop on a non-finite loss (false: skip that batch with a warning)
 stop_on_nonfinite_loss: true
 # a run dir that already holds results (metrics.json, checkpoints/, points/, depth/) is refused unless
-# overwrite=true;
-# resuming a training into its own dir (ckpt_path=<dir>/checkpoints/...) is not an overwrite
+# overwrite=true; resuming a training into its own dir (ckpt_path=<dir>/checkpoints/...) is not one
 overwrite: false
 sweep:
   # -m ... hydra.sweep.dir=<an earlier sweep> sweep.skip_done=true: run only its failed and missing rows
