@@ -33,7 +33,7 @@ def _init_hints(target: str) -> dict[str, Any]:
     except Exception:
         return {}
     functions = (
-        [c.__init__ for c in reversed(obj.__mro__) if "__init__" in vars(c)]
+        [vars(c)["__init__"] for c in reversed(obj.__mro__) if "__init__" in vars(c)]
         if inspect.isclass(obj)
         else [obj]
     )

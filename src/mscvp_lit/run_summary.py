@@ -22,7 +22,7 @@ def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
     for callback in callbacks:
         scan_metrics: Mapping[str, Mapping[str, Any]] = getattr(callback, "scan_metrics", None) or {}
         fusion = getattr(callback, "fusion", None)
-        settings = getattr(getattr(fusion, "settings", None), "as_kwargs", dict)()
+        settings: dict[str, Any] = getattr(getattr(fusion, "settings", None), "as_kwargs", dict)()
         checks = ", ".join(f"{k}={v}" for k, v in settings.items() if k in _CHECK_KEYS) or "its checks"
         preset = getattr(fusion, "preset", "?")
         for scan, metrics in sorted(scan_metrics.items()):
