@@ -385,7 +385,8 @@ def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
     )
     warnings = empty_cloud_warnings([exporter])
     assert len(warnings) == 1 and warnings[0].startswith("points/scan1.ply has 0 points")
-    assert "conf_threshold=0.9, min_views=3" in warnings[0] and "fusion_overrides" in warnings[0]
+    assert "conf_threshold=0.9, min_views=3" in warnings[0]
+    assert "fusion_overrides='{conf_threshold: 0.45, min_views: 2}'" in warnings[0]
     payload = {
         "experiment": "x",
         "metrics": {"test/mae": 1.5},

@@ -56,7 +56,15 @@ def _quiet_libraries() -> None:
     warnings.filterwarnings("ignore", message=".*LeafSpec.*")
     # CPU-only runs: torch warns that pinned memory needs an accelerator; nothing to act on
     warnings.filterwarnings("ignore", message=".*pin_memory.*")
+    # "warning: <message>", not the file of the library frame that happened to call the code warning
+    warnings.formatwarning = _format_warning
     warnings.filterwarnings("ignore", message=".*`isinstance\\(treespec, LeafSpec\\)`.*")
+
+
+def _format_warning(
+    message: Warning | str, category: type[Warning], filename: str, lineno: int, line: str | None = None
+) -> str:
+    return f"warning: {message}\n"
 
 
 def _write_json_atomic(path: Path, payload: dict[str, Any]) -> None:

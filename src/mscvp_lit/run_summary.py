@@ -32,11 +32,25 @@ def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
             warnings.append(
                 f"points/{scan}.ply has 0 points: no pixel passed the fusion checks (fusion={preset}: "
                 f"{checks}; {views} view(s)). Likely an untrained or short-trained network (low confidence) "
-                "or too few views: relax the checks, e.g. "
-                "callbacks.test_export.fusion_overrides='{conf_threshold: 0.5, min_views: 2}', "
-                "or test more views (data.test_views)"
+                f"or too few views: relax the checks, e.g. {_relaxed(settings)}, or test more views "
+                "(data.test_views)"
             )
     return warnings
+
+
+def _relaxed(settings: Mapping[str, Any]) -> str:
+    """The override that halves the confidence threshold and asks one view fewer."""
+    relaxed = []
+    conf, views = settings.get("conf_threshold"), settings.get("min_views")
+    if isinstance(conf, (int, float)):
+        relaxed.append(f"conf_threshold: {round(conf / 2, 3)}")
+    if isinstance(views, int) and views > 1:
+        relaxed.append(f"min_views: {views - 1}")
+    return (
+        f"callbacks.test_export.fusion_overrides='{{{', '.join(relaxed)}}}'"
+        if relaxed
+        else "other thresholds"
+    )
 
 
 _CHECK_KEYS = ("conf_threshold", "reproj_px", "rel_depth", "disp_threshold", "min_views")
