@@ -11,6 +11,8 @@ import json
 import logging
 import math
 import os
+import re
+import shutil
 import sys
 import time
 import traceback
@@ -34,6 +36,15 @@ from mscvp_lit.config import (
 )
 from mscvp_lit.data.io import DataFormatError, atomic_open
 from mscvp_lit.hardware import warn_if_bf16_emulated
+from mscvp_lit.run_guards import (
+    RunDirInUse,
+    check_output_dir,
+    check_run_mode,
+    command_line,
+    keep_csv_history,
+    run_status,
+)
+from mscvp_lit.run_summary import empty_cloud_warnings, print_summary
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -44,7 +55,17 @@ def _quiet_libraries() -> None:
         logging.getLogger(name).setLevel(logging.WARNING)
     warnings.filterwarnings("ignore", message=".*does not have many workers.*")
     warnings.filterwarnings("ignore", message=".*LeafSpec.*")
+    # CPU-only runs: torch warns that pinned memory needs an accelerator; nothing to act on
+    warnings.filterwarnings("ignore", message=".*pin_memory.*")
+    # "warning: <message>", not the file of the library frame that happened to call the code warning
+    warnings.formatwarning = _format_warning
     warnings.filterwarnings("ignore", message=".*`isinstance\\(treespec, LeafSpec\\)`.*")
+
+
+def _format_warning(
+    message: Warning | str, category: type[Warning], filename: str, lineno: int, line: str | None = None
+) -> str:
+    return f"warning: {message}\n"
 
 
 def _write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
@@ -151,12 +172,20 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     run got, for the failure record.
     """
     import lightning as L
+    from lightning.pytorch.loggers import CSVLogger
 
     from mscvp_lit.preflight import check_run_inputs
 
     progress = progress if progress is not None else _Progress()
     start = time.perf_counter()
     output_dir = Path(cfg.paths.output_dir)
+    check_run_mode(_choice("table"), _is_multirun(), _task_overrides())
+    check_output_dir(
+        output_dir,
+        overwrite=bool(cfg.get("overwrite")) or _skip_done(cfg),
+        ckpt_path=cfg.get("ckpt_path"),
+        train=bool(cfg.get("train")),
+    )
     output_dir.mkdir(parents=True, exist_ok=True)
     validate_config(cfg)
     warn_if_bf16_emulated(
@@ -176,6 +205,9 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     progress.callbacks = callbacks
     check_run_inputs(datamodule, model, callbacks, train=bool(cfg.get("train")), test=bool(cfg.get("test")))
     loggers = instantiate_collection(cfg, "logger")
+    if cfg.get("train") and cfg.get("ckpt_path") is not None:  # a resume: keep the earlier CSV rows
+        for kept in keep_csv_history([Path(lg.log_dir) for lg in loggers if isinstance(lg, CSVLogger)]):
+            log.warning("resumed run: the earlier CSV history is kept as %s", kept)
     trainer = instantiate_node(
         cfg, "trainer", callbacks=callbacks, logger=loggers or False, default_root_dir=str(output_dir)
     )
@@ -195,7 +227,10 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     test_seconds_per_view = None
     if cfg.get("test"):
         reset_peak_memory()
-        trainer.test(model=model, datamodule=datamodule, ckpt_path=_checkpoint_to_test(trainer, cfg))
+        # verbose=False: the summary below is the one table of results
+        trainer.test(
+            model=model, datamodule=datamodule, ckpt_path=_checkpoint_to_test(trainer, cfg), verbose=False
+        )
         metrics.update({k: v for k, v in trainer.callback_metrics.items() if k.startswith("test/")})
         test_seconds_per_view = model.test_seconds_per_view
     peak_bytes, peak_kind = peak_memory()
@@ -212,11 +247,16 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
         "test_num_levels": model.test_num_levels or getattr(model.net, "num_levels", None),
         "config_overrides": _task_overrides(),
         "global_step": int(trainer.global_step),
+        "warnings": empty_cloud_warnings(callbacks) if cfg.get("test") else [],
     }
     if trainer.is_global_zero:
         _write_json_atomic(output_dir / "metrics.json", payload)
-        _print_summary(payload, output_dir)
+        print_summary(payload, output_dir)
     return payload
+
+
+def _skip_done(cfg: DictConfig) -> bool:
+    return bool(OmegaConf.select(cfg, "sweep.skip_done", default=False))
 
 
 def _task_overrides() -> list[str]:
@@ -226,27 +266,9 @@ def _task_overrides() -> list[str]:
         return []
 
 
-def _print_summary(payload: dict[str, Any], output_dir: Path) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=f"mscvp_lit: {payload['experiment'] or 'run'} ({output_dir})", show_lines=False)
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    for key, value in payload["metrics"].items():
-        if "/stage" in key:
-            continue
-        table.add_row(key, "n/a" if value is None else f"{value:.4f}")
-    table.add_row("wall time (s)", f"{payload['wall_time_s']:.1f}")
-    table.add_row(
-        f"peak memory ({payload['peak_memory_kind']}, MB)", f"{payload['peak_memory_bytes'] / 2**20:.0f}"
-    )
-    if payload["test_seconds_per_view"] is not None:
-        table.add_row("test seconds per view", f"{payload['test_seconds_per_view']:.3f}")
-    Console(stderr=False).print(table)
-
-
 def _write_failure(cfg: DictConfig, err: BaseException, progress: _Progress | None = None) -> None:
+    if isinstance(err, RunDirInUse):  # the earlier run's metrics.json stays as it is
+        return
     try:
         output_dir = Path(cfg.paths.output_dir)
         output_dir.mkdir(parents=True, exist_ok=True)
@@ -299,6 +321,31 @@ def user_message(err: BaseException, saved: Path | None = None) -> str:
     return f"mscvp_lit: error: {message}."
 
 
+def _stored_objective(output_dir: Path) -> float | None:
+    try:
+        metrics = json.loads((output_dir / "metrics.json").read_text()).get("metrics") or {}
+    except (OSError, ValueError, AttributeError):
+        return None
+    value = metrics.get("test/mae", metrics.get("val/mae"))
+    return None if value is None else float(value)
+
+
+def interrupt_message(cfg: DictConfig, progress: _Progress) -> str:
+    """One line for Ctrl-C: the checkpoint written and the exact command that resumes from it."""
+    saved = progress.exception_checkpoint()
+    step = getattr(progress.trainer, "global_step", None)
+    where = f" at step {step}" if step is not None else ""
+    if saved is None:
+        return f"mscvp_lit: interrupted{where}; no checkpoint was written (training had not started)."
+    kept = [o for o in _task_overrides() if not o.startswith(("ckpt_path=", "overwrite="))]
+    resume = command_line([*kept, f"ckpt_path={saved}", f"hydra.run.dir={cfg.paths.output_dir}"])
+    return f"mscvp_lit: interrupted{where}; checkpoint written: {saved}; resume with: {resume}"
+
+
+def _interrupted(progress: _Progress) -> bool:
+    return bool(getattr(progress.trainer, "interrupted", False))
+
+
 @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="main")
 def _app(cfg: DictConfig) -> float | None:
     """The Hydra task; returns the final test (or val) MAE for Hydra sweepers."""
@@ -306,9 +353,21 @@ def _app(cfg: DictConfig) -> float | None:
     from mscvp_lit.models.module import NonFiniteLossError
 
     _quiet_libraries()
+    output_dir = Path(cfg.paths.output_dir)
+    if _skip_done(cfg) and run_status(output_dir) == "ok":
+        print(f"mscvp_lit: {output_dir} is done (metrics.json: ok): skipped (sweep.skip_done=true)")
+        return _stored_objective(output_dir)
     progress = _Progress()
     try:
         payload = run(cfg, progress)
+    except (KeyboardInterrupt, SystemExit) as err:
+        # Lightning turns Ctrl-C during fit/test into sys.exit(1) after its on_exception hooks
+        if isinstance(err, SystemExit) and not _interrupted(progress):
+            raise
+        _write_failure(cfg, KeyboardInterrupt("interrupted (Ctrl-C)"), progress)
+        _close_wandb()
+        print(interrupt_message(cfg, progress), file=sys.stderr)
+        raise SystemExit(130) from None
     except (ConfigError, DataFormatError, CheckpointError, NonFiniteLossError) as err:
         _write_failure(cfg, err, progress)
         _close_wandb()
@@ -330,6 +389,29 @@ def _app(cfg: DictConfig) -> float | None:
 _DETAIL_PREFIXES = ("full_key:", "object_type=", "reference_type=", "Set the environment variable")
 
 
+def _describe_unknown_key(err: BaseException) -> str | None:
+    """``trainer.max_epoch=3``: the closest key of the composed node and the override that sets it
+    (Hydra's own advice, ``+trainer.max_epoch=3``, adds a key that the component then refuses)."""
+    cause = err.__cause__
+    parent = getattr(cause, "parent_node", None)
+    key, full_key = getattr(cause, "key", None), getattr(cause, "full_key", None)
+    given = re.search(r"Could not override '([^']+)'.*?use \+\1=(.*)$", str(err), re.S)
+    if not isinstance(parent, DictConfig) or key is None or not full_key or given is None:
+        return None
+    override, value = given.group(1), given.group(2).strip()
+    depth = len(re.sub(r"\[(\d+)\]", r".\1", str(full_key)).split(".")) - 1  # levels[0] -> levels.0
+    parts = override.split(".")
+    prefix, rest = ".".join(parts[:depth]), parts[depth + 1 :]
+    keys = sorted(str(k) for k in parent)
+    where = prefix or "the top level"
+    close = difflib.get_close_matches(str(key), keys, n=1)
+    if close:
+        fixed = ".".join([*parts[:depth], close[0], *rest])
+        return f"{override}={value}: {where} has no key '{key}'; did you mean {fixed}={value}?"
+    shown = ", ".join(keys[:25]) + (", ..." if len(keys) > 25 else "")
+    return f"{override}={value}: {where} has no key '{key}'; its keys: {shown}"
+
+
 def describe_compose_error(err: BaseException) -> str:
     """One line for a configuration Hydra could not compose (unknown option, wrong type, bad key)."""
     if isinstance(err, MissingConfigException) and err.missing_cfg_file and err.options:
@@ -339,6 +421,9 @@ def describe_compose_error(err: BaseException) -> str:
             close = difflib.get_close_matches(name, options, n=1)
             guess = f" (did you mean {group}={close[0]}?)" if close else ""
             return f"unknown {group} '{name}'{guess}; choose one of: {', '.join(options)}"
+    unknown = _describe_unknown_key(err)
+    if unknown is not None:
+        return unknown
     lines = []
     for part in (err, err.__cause__):
         if part is None:
@@ -353,6 +438,27 @@ def describe_compose_error(err: BaseException) -> str:
     return "; ".join(lines) or type(err).__name__
 
 
+def check_launcher(argv: list[str]) -> str | None:
+    """``hydra/launcher=slurm`` on a machine without SLURM: what to do instead (None when fine)."""
+    chosen = [a.split("=", 1)[1] for a in argv if a.startswith("hydra/launcher=")]
+    if not chosen or "slurm" not in chosen[-1] or shutil.which("sbatch") or shutil.which("srun"):
+        return None
+    return (
+        f"hydra/launcher={chosen[-1]} submits the jobs to SLURM, but sbatch/srun are not on this machine's "
+        "PATH: run the command on the cluster's login node, or use hydra/launcher=local (parallel jobs "
+        "here) or no launcher (one job after another)"
+    )
+
+
+def describe_os_error(err: OSError) -> str:
+    """One line for a file the app could not create or open: which, why, and the usual fix."""
+    where = f" {err.filename}" if err.filename else ""
+    return (
+        f"cannot use{where} ({err.strerror or err}); when it is the run's output folder, choose a writable "
+        "one: hydra.run.dir=DIR (hydra.sweep.dir=DIR with -m)"
+    )
+
+
 def main() -> None:
     """``python -m mscvp_lit``: the Hydra app. A configuration Hydra cannot compose stops it with one
     paragraph and exit status 2, like every other configuration or data error (``HYDRA_FULL_ERROR=1``
@@ -360,12 +466,23 @@ def main() -> None:
     user_full_error = "HYDRA_FULL_ERROR" in os.environ
     if not user_full_error:
         os.environ["HYDRA_FULL_ERROR"] = "1"  # composition errors then reach this function
+    from mscvp_lit.sweep_report import last_sweep_failed
+
+    launcher_problem = check_launcher(sys.argv[1:])
+    if launcher_problem is not None:
+        print(f"mscvp_lit: error: {launcher_problem}", file=sys.stderr)
+        raise SystemExit(2)
     try:
         _app()
     except (HydraException, OmegaConfBaseException) as err:
         if user_full_error:
             raise
         print(f"mscvp_lit: error: {describe_compose_error(err)}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except OSError as err:  # Hydra creating the run dir, or writing its .hydra/ files
+        if user_full_error:
+            raise
+        print(f"mscvp_lit: error: {describe_os_error(err)}", file=sys.stderr)
         raise SystemExit(2) from None
     except Exception:
         if user_full_error:
@@ -375,6 +492,8 @@ def main() -> None:
     finally:
         if not user_full_error:
             os.environ.pop("HYDRA_FULL_ERROR", None)
+    if last_sweep_failed():
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,8 @@ def _get(cfg: DictConfig, key: str) -> Any:
 
 def validate_config(cfg: DictConfig) -> None:
     """Check the composed config once at start-up; raise :class:`ConfigError` listing every problem."""
+    from mscvp_lit.config_types import type_problems
+
     problems: list[str] = []
     for group in ("data", "model", "trainer"):
         node = _get(cfg, group)
@@ -38,6 +40,8 @@ def validate_config(cfg: DictConfig) -> None:
     data = _get(cfg, "data")
     # built-in synthetic scenes are generated on first use, so their root need not exist yet
     generated = "synthetic" in str(_get(cfg, "data._target_")).lower()
+    if data is not None:
+        problems.extend(_data_root_problems(cfg, generated))
     if data is not None and not generated:
         # DTU may take its training and evaluation sets from separate roots
         split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
@@ -71,8 +75,43 @@ def validate_config(cfg: DictConfig) -> None:
     ckpt = cfg.get("ckpt_path")
     if ckpt is not None and not Path(str(ckpt)).expanduser().is_file():
         problems.append(f"ckpt_path={ckpt} is not a file")
+    accelerator = str(_get(cfg, "trainer.accelerator") or "").lower()
+    if accelerator in ("gpu", "cuda"):
+        import torch
+
+        if not torch.cuda.is_available():
+            problems.append(
+                f"trainer.accelerator={accelerator} (trainer=gpu) but no CUDA GPU is visible on this "
+                "machine: drop trainer=gpu (the default trainer picks what is there) or set "
+                "trainer.accelerator=cpu"
+            )
+    problems.extend(type_problems(cfg, ("data", "model", "trainer", "callbacks", "logger")))
     if problems:
         raise ConfigError("invalid configuration: " + "; ".join(problems) + ".")
+
+
+def _data_root_problems(cfg: DictConfig, generated: bool) -> list[str]:
+    """A data root in another layout than ``data=`` names (or the user's data given without ``data=``)."""
+    from mscvp_lit.data.detect import OPTION_OF_TARGET, root_problem, synthetic_root_problem
+
+    root = _get(cfg, "data.root")
+    if generated:
+        cache = _get(cfg, "paths.cache_dir")
+        if root is None:
+            return []
+        problem = synthetic_root_problem(Path(str(root)), None if cache is None else Path(str(cache)))
+        return [problem] if problem else []
+    option = OPTION_OF_TARGET.get(str(_get(cfg, "data._target_")).rpartition(".")[2])
+    if option is None:
+        return []
+    split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
+    roots = {k: v for k, v in split_roots.items() if v is not None} or {"root": root}
+    found = (
+        root_problem(option, f"data.{key}", Path(str(value)).expanduser())
+        for key, value in roots.items()
+        if value is not None
+    )
+    return [problem for problem in found if problem]
 
 
 def instantiate_node(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
