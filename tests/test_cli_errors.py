@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import run_cli
+from helpers import SUBPROCESS_TIMEOUT_S, run_cli
 
 
 @pytest.mark.parametrize(
@@ -46,7 +46,7 @@ def test_unwritable_run_dir_is_one_line(tmp_path: Path) -> None:
     """Hydra creates the run dir before the app runs: its OSError, too, is one line with the fix."""
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    result = run_cli("debug=smoke", f"hydra.run.dir={blocker}/run", timeout=120)
+    result = run_cli("debug=smoke", f"hydra.run.dir={blocker}/run", timeout=SUBPROCESS_TIMEOUT_S)
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr[-3000:]
@@ -54,7 +54,7 @@ def test_unwritable_run_dir_is_one_line(tmp_path: Path) -> None:
 
 
 def test_nested_key_typo_suggests_the_key_not_a_plus(tmp_path: Path) -> None:
-    result = run_cli("trainer.max_epoch=3", f"hydra.run.dir={tmp_path}", timeout=120)
+    result = run_cli("trainer.max_epoch=3", f"hydra.run.dir={tmp_path}", timeout=SUBPROCESS_TIMEOUT_S)
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert lines == [

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from helpers import REPO, cli_env
+from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env
 from mscvp_lit.colmap.__main__ import main
 from mscvp_lit.colmap.cameras import PhotoInfo, describe_groups, group_photos
 from mscvp_lit.colmap.scene import (
@@ -230,7 +230,9 @@ def test_cli_without_pycolmap_says_how_to_install(
 
 def test_package_imports_without_pycolmap() -> None:
     code = "import sys, mscvp_lit.colmap, mscvp_lit.colmap.__main__; assert 'pycolmap' not in sys.modules"
-    subprocess.run([sys.executable, "-c", code], cwd=REPO, env=cli_env(), check=True, timeout=120)
+    subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, env=cli_env(), check=True, timeout=SUBPROCESS_TIMEOUT_S
+    )
 
 
 # ------------------------------------------------------------------------------------------ --sparse

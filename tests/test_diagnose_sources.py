@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 import torch
 
-from helpers import REPO, cli_env, run_cli
+from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env, run_cli
 from mscvp_lit.diagnose.sources import (
     MODES,
     ablation_inputs,
@@ -116,7 +116,7 @@ def test_the_command_prints_the_table_and_writes_json(tmp_path: Path) -> None:
         "--json",
         str(out),
         module="mscvp_lit.diagnose",
-        timeout=300,
+        timeout=SUBPROCESS_TIMEOUT_S,
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert "no_parallax" in result.stdout and "stage2 band" in result.stdout
@@ -129,9 +129,11 @@ def test_the_command_prints_the_table_and_writes_json(tmp_path: Path) -> None:
 
 def test_the_command_names_a_missing_checkpoint(tmp_path: Path) -> None:
     missing = tmp_path / "nope.ckpt"
-    result = run_cli("sources", "--ckpt", str(missing), module="mscvp_lit.diagnose", timeout=300)
+    result = run_cli(
+        "sources", "--ckpt", str(missing), module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S
+    )
     assert result.returncode == 2 and str(missing) in result.stderr and "does not exist" in result.stderr
-    neither = run_cli("sources", module="mscvp_lit.diagnose", timeout=300)
+    neither = run_cli("sources", module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S)
     assert neither.returncode == 2 and "--ckpt" in neither.stderr
 
 
@@ -139,7 +141,7 @@ def test_the_command_names_a_missing_checkpoint(tmp_path: Path) -> None:
 def test_the_trained_main_job_uses_its_sources_and_an_untrained_network_does_not(tmp_path: Path) -> None:
     """The main job (built-in scenes, 2 epochs) learns to match: the ablation must say so."""
     run_dir = tmp_path / "main"
-    trained = run_cli("logger=csv", "test=false", f"hydra.run.dir={run_dir}", timeout=1800)
+    trained = run_cli("logger=csv", "test=false", f"hydra.run.dir={run_dir}", timeout=SUBPROCESS_TIMEOUT_S)
     assert trained.returncode == 0, trained.stderr[-2000:]
     ckpt = run_dir / "checkpoints" / "last.ckpt"
 
@@ -151,7 +153,7 @@ def test_the_trained_main_job_uses_its_sources_and_an_untrained_network_does_not
             env=cli_env(),
             capture_output=True,
             text=True,
-            timeout=900,
+            timeout=SUBPROCESS_TIMEOUT_S,
             check=False,
         )
         assert done.returncode == 0, done.stderr[-2000:]

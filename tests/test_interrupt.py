@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from helpers import REPO, cli_env
+from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env
 
 
 def test_ctrl_c_prints_the_resume_command_which_keeps_the_history(tmp_path: Path) -> None:
@@ -39,7 +39,7 @@ def test_ctrl_c_prints_the_resume_command_which_keeps_the_history(tmp_path: Path
         if line.startswith("epoch 0 step 3/"):
             process.send_signal(signal.SIGINT)
             break
-    rest, err = process.communicate(timeout=600)
+    rest, err = process.communicate(timeout=SUBPROCESS_TIMEOUT_S)
     assert process.returncode == 130, "".join(seen) + rest + err[-3000:]
     lines = [line for line in err.splitlines() if line.startswith("mscvp_lit:")]
     saved = run_dir / "checkpoints" / "on_exception.ckpt"
@@ -58,7 +58,7 @@ def test_ctrl_c_prints_the_resume_command_which_keeps_the_history(tmp_path: Path
         env=cli_env(),
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=SUBPROCESS_TIMEOUT_S,
         check=False,
     )
     assert resumed.returncode == 0, resumed.stderr[-3000:]

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from helpers import REPO, SHARED, cli_env, read_metrics, run_cli
+from helpers import REPO, SHARED, SUBPROCESS_TIMEOUT_S, cli_env, read_metrics, run_cli
 from mscvp_lit import reconstruct
 from mscvp_lit.data.dataset import MVSDataset
 from mscvp_lit.data.io import read_cam_file, read_image_size, read_pfm
@@ -29,7 +29,7 @@ def bridge(images: Path, out: Path, *flags: str) -> subprocess.CompletedProcess[
     """``python -m mscvp_lit.colmap --images IMAGES --out OUT`` (the README's first command)."""
     return subprocess.run(
         [sys.executable, "-m", "mscvp_lit.colmap", "--images", str(images), "--out", str(out), *flags],
-        cwd=REPO, env=cli_env(), capture_output=True, text=True, timeout=1800, check=False,
+        cwd=REPO, env=cli_env(), capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S, check=False,
     )  # fmt: skip
 
 
@@ -98,7 +98,7 @@ def test_the_app_runs_on_the_scene(hololens_scene: tuple[Path, str], tmp_path: P
     # on a tiny budget: 3 reference views at a quarter of the pixels
     result = run_cli(
         "data=mvsnet_folder", f"data.root={scene}", "train=false", f"hydra.run.dir={run_dir}",
-        "logger=csv", "++trainer.limit_test_batches=3", "data.test_resize=[128,192]", timeout=1200,
+        "logger=csv", "++trainer.limit_test_batches=3", "data.test_resize=[128,192]", timeout=SUBPROCESS_TIMEOUT_S,
     )  # fmt: skip
     assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
     assert read_metrics(run_dir)["status"] == "ok"
@@ -190,7 +190,13 @@ def test_reconstruct_prints_the_paths_and_warns_on_an_empty_cloud(
         "--", "model/net=cvp_official", "++trainer.limit_test_batches=3", "data.test_resize=[128,192]",
     ]  # fmt: skip
     result = subprocess.run(
-        command, cwd=REPO, env=cli_env(), capture_output=True, text=True, timeout=1200, check=False
+        command,
+        cwd=REPO,
+        env=cli_env(),
+        capture_output=True,
+        text=True,
+        timeout=SUBPROCESS_TIMEOUT_S,
+        check=False,
     )
     assert result.returncode == 0, result.stderr[-4000:]
     stages = [line for line in result.stderr.splitlines() if line.startswith("[")]

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from helpers import read_metrics, run_cli
+from helpers import SUBPROCESS_TIMEOUT_S, read_metrics, run_cli
 from mscvp_lit.data.holdout import main as holdout_main
 
 STEPS = 150
@@ -30,7 +30,7 @@ def _train(root: Path, run_dir: Path, *overrides: str) -> dict[str, Any]:
         "logger=csv",
         f"hydra.run.dir={run_dir}",
         *overrides,
-        timeout=3600,
+        timeout=SUBPROCESS_TIMEOUT_S,
     )
     assert result.returncode == 0, result.stderr[-3000:]
     return read_metrics(run_dir)["metrics"]

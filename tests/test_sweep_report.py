@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
-from helpers import run_cli
+from helpers import SUBPROCESS_TIMEOUT_S, run_cli
 from mscvp_lit import sweep_report
 from mscvp_lit.config import config_dir
 from mscvp_lit.sweep_report import SweepReport, SweepRow, format_report, planned_jobs, sweep_rows
@@ -89,7 +89,7 @@ def test_a_sweep_with_a_failed_row_reports_it_exits_1_and_reruns_only_that_row(t
     """Row 0 tests the untrained network (a few seconds), row 1 fails its config check at start-up."""
     sweep = tmp_path / "sweep"
     args = ["-m", "debug=smoke", "train=false", "logger=csv", "model.optimizer.lr=0.001,-1"]
-    first = run_cli(*args, f"hydra.sweep.dir={sweep}", timeout=600)
+    first = run_cli(*args, f"hydra.sweep.dir={sweep}", timeout=SUBPROCESS_TIMEOUT_S)
     out = first.stdout + first.stderr
     assert first.returncode == 1, out[-3000:]
     assert "1 ok, 1 failed, 0 not run" in first.stdout, out[-3000:]
@@ -97,7 +97,7 @@ def test_a_sweep_with_a_failed_row_reports_it_exits_1_and_reruns_only_that_row(t
     assert "sweep.skip_done=true" in first.stdout.splitlines()[-1]
     done = sweep / "0" / "metrics.json"
     before = done.read_text()
-    second = run_cli(*args, f"hydra.sweep.dir={sweep}", "sweep.skip_done=true", timeout=600)
+    second = run_cli(*args, f"hydra.sweep.dir={sweep}", "sweep.skip_done=true", timeout=SUBPROCESS_TIMEOUT_S)
     assert second.returncode == 1, (second.stdout + second.stderr)[-3000:]
     assert f"{sweep / '0'} is done (metrics.json: ok): skipped" in second.stdout
     assert done.read_text() == before
