@@ -9,6 +9,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, open_dict
+
+from mscvp_lit.config import config_dir
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 # A guard against a hung subprocess, not a speed requirement: the suite must pass on slow and shared
@@ -46,3 +52,15 @@ def run_cli(
 
 def read_metrics(run_dir: Path) -> dict[str, Any]:
     return json.loads((run_dir / "metrics.json").read_text())
+
+
+def compose_app(overrides: list[str], output_dir: Path) -> DictConfig:
+    """The app's config as ``python -m mscvp_lit <overrides>`` composes it, its run dir ``output_dir``
+    (Hydra's runtime config set, so that resolvers reading it work outside the app)."""
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose("main", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.output_dir = str(output_dir)
+        cfg.hydra.job.num = 0
+    HydraConfig.instance().set_config(cfg)
+    return cfg

@@ -14,11 +14,9 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from hydra.core.hydra_config import HydraConfig
 from hydra.errors import ConfigCompositionException
-from omegaconf import DictConfig, open_dict
 
-from helpers import SHARED
+from helpers import SHARED, compose_app
 from mscvp_lit import cli
 from mscvp_lit.checkpoints import CheckpointError, FitExceptionCheckpoint, read_checkpoint
 from mscvp_lit.config import ConfigError, config_dir, validate_config
@@ -39,16 +37,6 @@ def _fresh_hydra() -> Iterator[None]:
     GlobalHydra.instance().clear()
     yield
     GlobalHydra.instance().clear()
-
-
-def compose_app(overrides: list[str], output_dir: Path) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = compose("main", overrides=overrides, return_hydra_config=True)
-    with open_dict(cfg):
-        cfg.hydra.runtime.output_dir = str(output_dir)
-        cfg.hydra.job.num = 0
-    HydraConfig.instance().set_config(cfg)
-    return cfg
 
 
 def _config_error(overrides: list[str], tmp_path: Path) -> str:
