@@ -154,9 +154,11 @@ def test_final_model_is_the_default_model(tmp_path: Path) -> None:
     assert OmegaConf.to_container(ours.model.net) == OmegaConf.to_container(default.model.net) | {
         "num_levels": ours.model.net.num_levels
     }
-    assert {k: v for k, v in choices(ours).items() if k.startswith("model")} == {
-        k: v for k, v in choices(default).items() if k.startswith("model")
+    # the same components; the loss is chosen by the data (model/loss=default_<data>), so compare its config
+    assert {k: v for k, v in choices(ours).items() if k.startswith("model") and k != "model/loss"} == {
+        k: v for k, v in choices(default).items() if k.startswith("model") and k != "model/loss"
     }
+    assert OmegaConf.to_container(ours.model.loss) == OmegaConf.to_container(default.model.loss)
 
 
 PLAN_OF_STRATEGIES = {

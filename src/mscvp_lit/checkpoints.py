@@ -15,7 +15,6 @@ from __future__ import annotations
 import codecs
 import os
 import pickle
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -75,7 +74,9 @@ def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
                 "convert`, which loads it unsafely: convert only files you trust)"
             ) from err
         raise _corrupt(path, err) from err
-    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError, KeyError) as err:
+    except (
+        Exception
+    ) as err:  # random bytes fail anywhere in the unpickler (EOFError, KeyError, AssertionError, ...)
         raise _corrupt(path, err) from err
     if not isinstance(data, dict):
         raise CheckpointError(f"checkpoint {path} holds a {type(data).__name__}, not a checkpoint dict")
