@@ -18,7 +18,7 @@ install:
 test:
 	$(PY) -m pytest -q -m "not slow and not gpu" --durations=15
 
-# the main job trained and tested against the untrained network (several minutes; CI runs it)
+# the main job trained and tested against the untrained network (~3 min on two idle cores; CI runs it)
 test-learning:
 	$(PY) -m pytest -q tests/test_app_run.py::test_main_job_learns
 

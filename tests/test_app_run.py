@@ -71,7 +71,7 @@ def test_loggers_write_under_the_run_dir(tmp_path: Path, logger: str) -> None:
 # Seeds 0-4 of the main job at commit 1e098d7 (2-core Intel Xeon, AVX-512/AMX): test MAE 21.9, 22.2,
 # 26.4, 25.1, 22.1 mm trained against 110.5, 106.4, 96.8, 105.1, 105.9 untrained, i.e. 0.20-0.27 of the
 # untrained error (seed 42: 0.22; 23.1 mm on an AMD EPYC with AVX2 only). Half is a margin of ~1.8x on
-# the worst seed. The two runs take several minutes, so this is a slow test; .ci/run runs it.
+# the worst seed. The two runs take ~3 minutes on two idle cores, so this is a slow test; .ci/run runs it.
 LEARNING_MARGIN = 0.5
 
 
