@@ -23,5 +23,7 @@ model:
   test_num_levels: ${protocol.table4_test_num_levels.${table4.eval}}
 
 task_name: table4_eval_${table4.train}_${table4.eval}
-experiment_name: ${task_name}
-tags: [table4, "${task_name}"]
+# spelt out rather than ${task_name}: a table=table4 sweep sets task_name to table4, which would give
+# every evaluation row the same name and job dir (table4_seed42)
+experiment_name: table4_eval_${table4.train}_${table4.eval}
+tags: [table4, "${experiment_name}"]
