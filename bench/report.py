@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from mscvp_lit.data.io import atomic_open
+from mscvp_lit.formats import atomic_open
 
 # every record carries these keys; ``seconds`` is per reference view for forward/train records,
 # per call for the others (see ``unit``); ``flops`` may be null where nothing is counted

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from mscvp_lit.data import BadSampleWarning, DataFormatError, DTUDataModule, MVSDataset
-from mscvp_lit.data.io import read_pair_file, read_pfm, write_pair_file, write_pfm
 from mscvp_lit.data.layouts import DTUTestLayout, DTUTrainLayout
 from mscvp_lit.data.synthetic import SyntheticParams, generate
+from mscvp_lit.formats import read_pair_file, read_pfm, write_pair_file, write_pfm
 
 PARAMS = SyntheticParams(num_scenes=1, num_views=5, num_lights=4, height=32, width=40, seed=11)
 LIGHTS = (0, 3)

@@ -17,9 +17,10 @@ from lightning.pytorch.loggers import WandbLogger
 from torch.utils.data import DataLoader, Dataset
 
 from mscvp_lit.callbacks import TestTimeExport
-from mscvp_lit.data.io import DataFormatError, read_pfm
+from mscvp_lit.errors import DataFormatError
 from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
 from mscvp_lit.evaluation.gt_depth import backproject_depth
+from mscvp_lit.formats import read_pfm
 from test_fusion import make_scene
 
 VIEW_IDS = [0, 3, 4, 7, 8, 9]  # not contiguous, like real DTU subsets

@@ -21,7 +21,7 @@ from mscvp_lit.checkpoints import (
     load_initial_weights,
     read_checkpoint,
 )
-from mscvp_lit.data.io import atomic_open
+from mscvp_lit.formats import atomic_open
 
 
 class Module(nn.Module):

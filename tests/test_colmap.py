@@ -28,9 +28,10 @@ from mscvp_lit.colmap.scene import (
     write_scene,
 )
 from mscvp_lit.data.dataset import MVSDataset
-from mscvp_lit.data.io import DataFormatError, read_cam_file, read_image_size, read_pair_file, write_image
 from mscvp_lit.data.layouts import MVSNetFolderLayout
 from mscvp_lit.data.transforms import SizeFit
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import read_cam_file, read_image_size, read_pair_file, write_image
 
 HEIGHT, WIDTH = 48, 64
 

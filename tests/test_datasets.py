@@ -25,10 +25,10 @@ from mscvp_lit.data import (
     ViewTransform,
     datamodules,
 )
-from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file
 from mscvp_lit.data.layouts import DTUTrainLayout
 from mscvp_lit.data.pose_check import depth_agreement
 from mscvp_lit.data.splits import DTU_TEST_SCANS, DTU_TRAIN_SCANS, DTU_VAL_SCANS
+from mscvp_lit.formats import read_cam_file, read_image, read_pair_file
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "data"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from mscvp_lit.data.io import read_cam_file, read_pfm
+from mscvp_lit.formats import read_cam_file, read_pfm
 from mscvp_lit.geometry.epipolar import epipolar_depth_interval, epipolar_pixel_intervals
 from mscvp_lit.models.components import EpipolarHypotheses, LevelContext
 from mscvp_lit.types import LevelOutput

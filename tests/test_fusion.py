@@ -334,7 +334,7 @@ def test_full_resolution_fusion_speed() -> None:
 
 def test_real_sensor_depth_is_mutually_consistent(shared_dir: Path) -> None:
     """HoloLens sensor depth (mm, real poses): most valid pixels pass the check, on the GT surface."""
-    from mscvp_lit.data.io import read_cam_file, read_pair_file, read_pfm
+    from mscvp_lit.formats import read_cam_file, read_pair_file, read_pfm
 
     root = shared_dir / "data" / "hololens_mini" / "hololens000"
     if not root.is_dir():

@@ -288,8 +288,8 @@ def test_export_records_and_cli_accept_the_preset(
     tmp_path: Path, scene: dict, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from mscvp_lit.callbacks import TestTimeExport
-    from mscvp_lit.data.io import CameraFile, write_cam_file, write_pair_file, write_pfm
     from mscvp_lit.export import ScanViews, ViewRecord
+    from mscvp_lit.formats import CameraFile, write_cam_file, write_pair_file, write_pfm
     from mscvp_lit.fusion.__main__ import main as refuse
 
     writer = TestTimeExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"min_views": 2})

@@ -8,7 +8,7 @@ import pytest
 
 from mscvp_lit.data import BlendedMVSDataModule
 from mscvp_lit.data.holdout import main, split_views, write_holdout_split
-from mscvp_lit.data.io import read_pair_file, read_scan_list, write_pair_file
+from mscvp_lit.formats import read_pair_file, read_scan_list, write_pair_file
 
 
 def _fake_scan(root: Path, num_views: int) -> Path:

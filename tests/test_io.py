@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mscvp_lit.data.io import (
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import (
     CameraFile,
-    DataFormatError,
     atomic_open,
     read_cam_file,
     read_image,

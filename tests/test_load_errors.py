@@ -16,9 +16,9 @@ from torch.utils.data import DataLoader
 from mscvp_lit.cli import user_message
 from mscvp_lit.config import ConfigError
 from mscvp_lit.data import BadSampleWarning, DataFormatError, MVSDataset
-from mscvp_lit.data.io import read_image_size, read_pair_file, write_pfm
 from mscvp_lit.data.layouts import DTUTrainLayout
 from mscvp_lit.data.synthetic import SyntheticParams, generate
+from mscvp_lit.formats import read_image_size, read_pair_file, write_pfm
 from mscvp_lit.preflight import check_levels
 
 PARAMS = SyntheticParams(num_scenes=1, num_views=5, num_lights=4, height=32, width=40, seed=5)
@@ -88,7 +88,7 @@ def test_load_time_error_skips_the_sample_in_skip_mode(root: Path) -> None:
 def test_worker_message_form_recovers_path_and_line() -> None:
     text = (
         "Caught DataFormatError in DataLoader worker process 0.\nOriginal Traceback (most recent call last):\n"
-        '  File "x.py", line 3, in f\nmscvp_lit.data.io.DataFormatError: /d/pair.txt:7: view 3 is bad'
+        '  File "x.py", line 3, in f\nmscvp_lit.errors.DataFormatError: /d/pair.txt:7: view 3 is bad'
     )
     err = DataFormatError(text)
     assert (err.path, err.line, err.problem) == (Path("/d/pair.txt"), 7, "view 3 is bad")

@@ -12,17 +12,17 @@ import pytest
 from mscvp_lit.colmap.common_size import common_size, fit_views
 from mscvp_lit.colmap.scene import SparseView
 from mscvp_lit.data.dataset import MVSDataset
-from mscvp_lit.data.io import (
+from mscvp_lit.data.layouts import BlendedMVSLayout, Layout, MVSNetFolderLayout
+from mscvp_lit.data.transforms import SizeFit, ViewTransform
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import (
     CameraFile,
-    DataFormatError,
     read_image,
     read_image_size,
     write_cam_file,
     write_image,
     write_pair_file,
 )
-from mscvp_lit.data.layouts import BlendedMVSLayout, Layout, MVSNetFolderLayout
-from mscvp_lit.data.transforms import SizeFit, ViewTransform
 
 
 def ramp(height: int, width: int) -> np.ndarray:

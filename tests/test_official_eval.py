@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from helpers import REPO, SHARED, SUBPROCESS_TIMEOUT_S, cli_env
-from mscvp_lit.data.io import read_pfm
+from mscvp_lit.formats import read_pfm
 
 FIXTURE = SHARED / "fixtures" / "official_eval"
 DTU_MINI = SHARED / "data" / "dtu_scan24_mini"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from helpers import SHARED, read_metrics, run_cli
-from mscvp_lit.data.io import write_pfm
+from mscvp_lit.formats import write_pfm
 
 pytestmark = pytest.mark.slow
 

@@ -26,11 +26,8 @@ from lightning.pytorch.trainer.states import TrainerFn
 from torch import nn
 
 from mscvp_lit.compat.checkpoint import FAITHFUL_NET_CONFIG
-from mscvp_lit.data.io import atomic_open
-
-
-class CheckpointError(ValueError):
-    """A checkpoint that cannot be used as configured; the message names the file and the fix."""
+from mscvp_lit.errors import CheckpointError
+from mscvp_lit.formats import atomic_open
 
 
 def _official_variant(state: Mapping[str, Any]) -> str | None:

@@ -34,7 +34,8 @@ from mscvp_lit.config import (
     instantiate_node,
     validate_config,
 )
-from mscvp_lit.data.io import DataFormatError, atomic_open
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import atomic_open
 from mscvp_lit.hardware import warn_if_bf16_emulated
 from mscvp_lit.run_guards import (
     RunDirInUse,

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from mscvp_lit.config import ConfigError
-from mscvp_lit.data.io import DataFormatError
+from mscvp_lit.errors import DataFormatError
 from mscvp_lit.geometry.cameras import pyramid_sizes
 
 
@@ -47,7 +47,7 @@ def check_run_inputs(
 ) -> None:
     """Build the datasets the run needs and check them, the levels and the callbacks' test inputs.
 
-    Raises :class:`~mscvp_lit.data.io.DataFormatError` (a data file) or :class:`ConfigError`.
+    Raises :class:`~mscvp_lit.errors.DataFormatError` (a data file) or :class:`ConfigError`.
     """
     try:
         datamodule.prepare_data()

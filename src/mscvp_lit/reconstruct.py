@@ -167,7 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from mscvp_lit.checkpoints import CheckpointError
     from mscvp_lit.cli import describe_compose_error, user_message
     from mscvp_lit.config import ConfigError
-    from mscvp_lit.data.io import DataFormatError
+    from mscvp_lit.errors import DataFormatError
 
     run_dir = out / "run"
     if run_dir.exists():  # a previous run's outputs (--overwrite)

@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mscvp_lit.data.io import write_bytes_atomic
+from mscvp_lit.formats import write_bytes_atomic
 
 # RGB colours of the range figure
 _BAND = (173, 206, 240)

@@ -163,7 +163,7 @@ class TestTimeExport(L.Callback):
     def check_test_inputs(self, datamodule: Any, dataset: Any = None) -> None:
         """Check the test dataset's interface and the evaluator's reference for every test scan (the app
         calls it before training, too). Raises :class:`~mscvp_lit.config.ConfigError` or
-        :class:`~mscvp_lit.data.io.DataFormatError` naming what is missing."""
+        :class:`~mscvp_lit.errors.DataFormatError` naming what is missing."""
         if dataset is None:
             dataset = getattr(datamodule, "test_dataset", None)
         self._dataset = check_export_dataset(dataset)

@@ -44,7 +44,7 @@ from mscvp_lit.colmap.scene import (
     check_output_dir,
     write_scene,
 )
-from mscvp_lit.data.io import DTU_NUM_DEPTH_PLANES
+from mscvp_lit.formats import DTU_NUM_DEPTH_PLANES
 
 
 def parse_intrinsics(text: str | None) -> tuple[float, ...] | None:

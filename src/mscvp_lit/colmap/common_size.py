@@ -16,8 +16,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from mscvp_lit.colmap.scene import SparseView
-from mscvp_lit.data.io import read_image, write_image
 from mscvp_lit.data.transforms import SizeFit
+from mscvp_lit.formats import read_image, write_image
 
 
 def common_size(views: list[SparseView]) -> tuple[int, int]:

@@ -19,7 +19,7 @@ from mscvp_lit.colmap.cameras import CameraGroup, PhotoInfo, describe_groups, gr
 from mscvp_lit.colmap.common_size import common_size, fit_views
 from mscvp_lit.colmap.progress import Progress
 from mscvp_lit.colmap.scene import SceneError, SparseScene, SparseView
-from mscvp_lit.data.io import write_image
+from mscvp_lit.formats import write_image
 
 INSTALL_HINT = 'pycolmap is not installed: pip install -e ".[colmap]"'
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")

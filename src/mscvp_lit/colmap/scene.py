@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mscvp_lit.data.io import (
+from mscvp_lit.formats import (
     DTU_NUM_DEPTH_PLANES,
     CameraFile,
-    _umask,
+    current_umask,
     read_image,
     write_bytes_atomic,
     write_cam_file,
@@ -170,7 +170,7 @@ def depth_ranges(
 
 def _fresh_dir_next_to(target: Path) -> Path:
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700
+    os.chmod(tmp, 0o777 & ~current_umask())  # mkdtemp makes it 0700
     return tmp
 
 

@@ -11,7 +11,7 @@ import torch
 from mscvp_lit.compat.builders import faithful_network
 from mscvp_lit.compat.keys import check_variant
 from mscvp_lit.compat.model import official_to_project_state_dict
-from mscvp_lit.data.io import atomic_open
+from mscvp_lit.formats import atomic_open
 
 # the LightningModule ``MVSModule`` holds the network as ``self.net``
 LIGHTNING_NET_PREFIX = "net."

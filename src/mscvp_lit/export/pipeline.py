@@ -11,7 +11,7 @@ import torch
 from mscvp_lit.export.evaluators import PointCloudEvaluator
 from mscvp_lit.export.scan import ScanViews
 from mscvp_lit.export.scan_fusion import ScanFusion
-from mscvp_lit.fusion.ply import write_ply
+from mscvp_lit.formats import write_ply
 
 
 def fuse_and_evaluate(

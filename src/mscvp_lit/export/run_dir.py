@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file, read_pfm
 from mscvp_lit.export.layout import RunLayout
 from mscvp_lit.export.scan import ScanViews, source_indices
+from mscvp_lit.formats import read_cam_file, read_image, read_pair_file, read_pfm
 
 
 def run_scans(run_dir: str | Path) -> list[str]:

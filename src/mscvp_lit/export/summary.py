@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from mscvp_lit.data.io import write_bytes_atomic
 from mscvp_lit.export.scan_fusion import ScanFusion
+from mscvp_lit.formats import write_bytes_atomic
 
 METRIC_KEYS = ("acc", "comp", "overall")
 METRIC_PREFIXES = ("", "gt_")  # DTU metrics, GT-depth metrics

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from mscvp_lit.data.io import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
 from mscvp_lit.export.layout import RunLayout
 from mscvp_lit.export.records import ViewRecord
+from mscvp_lit.formats import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
 from mscvp_lit.visualization import (
     colorize_confidence,
     colorize_depth,

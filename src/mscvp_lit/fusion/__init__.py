@@ -2,11 +2,11 @@
 Gipuma's fusibile rule) and Gipuma workspace export. ``python -m mscvp_lit.fusion`` fuses a finished test
 run again (through :mod:`mscvp_lit.export`, like the test loop)."""
 
+from mscvp_lit.formats import write_ply
 from mscvp_lit.fusion.api import fuse, fusion_settings
 from mscvp_lit.fusion.consistency import consistency_mask, reproject_source
 from mscvp_lit.fusion.fusibile import FusibileResult, fuse_fusibile
 from mscvp_lit.fusion.gipuma import fusibile_command, read_dmb, write_gipuma_workspace
-from mscvp_lit.fusion.ply import write_ply
 from mscvp_lit.fusion.presets import (
     FUSION_PRESETS,
     FusibileSettings,

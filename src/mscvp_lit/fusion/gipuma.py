@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from mscvp_lit.data.io import write_bytes_atomic
+from mscvp_lit.formats import write_bytes_atomic
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:

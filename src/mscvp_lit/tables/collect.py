@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from mscvp_lit.data.io import atomic_open
+from mscvp_lit.formats import atomic_open
 from mscvp_lit.tables.paper import EXTRA_METRICS, METRICS, PaperRow, PaperTable
 from mscvp_lit.tables.runs import JobRecord
 

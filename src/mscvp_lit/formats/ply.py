@@ -6,13 +6,14 @@ import io
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
-from mscvp_lit.data.io import write_bytes_atomic
+from mscvp_lit.formats.atomic import write_bytes_atomic
 
 
 def write_ply(path: str | Path, points: np.ndarray, colors: np.ndarray) -> Path:
-    """Write a binary PLY with vertex colours atomically."""
+    """Write a binary PLY with vertex colours atomically: points [N, 3], colors [N, 3] uint8 RGB."""
+    import trimesh  # here: importing it takes about a second, which readers of other formats need not pay
+
     path = Path(path)
     if len(points):
         rgba = np.concatenate([colors, np.full((len(colors), 1), 255, np.uint8)], axis=1)
