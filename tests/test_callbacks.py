@@ -307,7 +307,7 @@ def test_maps_only_mode_keeps_no_buffers(tmp_path: Path) -> None:
 
 
 def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from mscvp_lit.fusion.__main__ import main as refuse
+    from mscvp_lit.export.__main__ import main as refuse
 
     scenes = build_scans()
     out, _, _, _ = run_test(tmp_path, scenes, write_previews=False, range_figures_per_scan=0)

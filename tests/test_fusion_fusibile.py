@@ -289,8 +289,8 @@ def test_export_records_and_cli_accept_the_preset(
 ) -> None:
     from mscvp_lit.callbacks import TestTimeExport
     from mscvp_lit.export import ScanViews, ViewRecord
+    from mscvp_lit.export.__main__ import main as refuse
     from mscvp_lit.formats import CameraFile, write_cam_file, write_pair_file, write_pfm
-    from mscvp_lit.fusion.__main__ import main as refuse
 
     writer = TestTimeExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"min_views": 2})
     assert writer.fusion.settings == FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=2)

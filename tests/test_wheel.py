@@ -97,7 +97,7 @@ def test_the_wheel_not_the_checkout_is_imported(installed: Installed) -> None:
     [
         ["mscvp_lit", "--help"],
         ["mscvp_lit.tables", "--help"],
-        ["mscvp_lit.fusion", "--help"],
+        ["mscvp_lit.export", "--help"],
         ["mscvp_lit.compat", "--help"],
         ["mscvp_lit.evaluation.dtu", "--help"],
         ["mscvp_lit.data.synthetic", "--help"],

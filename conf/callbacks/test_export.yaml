@@ -8,13 +8,15 @@ test_export:
   # gt_depth: clouds back-projected from the test set's GT depth (test/gt_acc, ...) | none
   evaluator: gt_depth
   dtu_gt_root: ${oc.select:data.dtu_gt_root,null}
-  # cvp: conf > 0.9, 0.5 px, 1 %, >= 3 views | mvsnet: 0.8, 1 px, 1 %, 3 | dynamic: D2HC-RMVSNet check
-  # fusibile: Gipuma's fusibile rule (the paper's): prob >= 0.8, disparity 0.13, >= 3 views, all views
+  # a fusion preset (mscvp_lit.fusion.FUSION_PRESETS; README "Fusion presets" lists their values):
+  #   geometric: cvp, mvsnet, dynamic, synthetic | fusibile: fusibile (Gipuma's fusibile rule, the paper's)
   fusion: cvp
-  # e.g. {conf_threshold: 0.8, min_views: 2}; fusibile also disp_threshold, shared_intrinsics
+  # settings replacing the preset's, e.g. {conf_threshold: 0.8, min_views: 2}; those of its method:
+  #   geometric: conf_threshold, reproj_px, rel_depth, min_views
+  #   fusibile: conf_threshold, disp_threshold, min_views, shared_intrinsics, image_rows
   fusion_overrides: null
   write_maps: true
-  # camera files, pair list and reference images: `python -m mscvp_lit.fusion --run-dir <run>` re-fuses
+  # camera files, pair list and reference images: `python -m mscvp_lit.export --run-dir <run>` re-fuses
   write_cameras: true
   write_images: true
   write_previews: true

@@ -2,7 +2,7 @@
 
 Per-view results of every process are gathered to rank 0, which alone writes files (names in
 :mod:`mscvp_lit.export.layout`); a scan is fused and evaluated (:func:`mscvp_lit.export.fuse_and_evaluate`,
-the step ``python -m mscvp_lit.fusion --run-dir`` runs too) as soon as all views that the test set visits
+the step ``python -m mscvp_lit.export --run-dir`` runs too) as soon as all views that the test set visits
 for it (``reference_views(scan)``) have arrived, and otherwise at the end of the test epoch. Metrics are
 logged as ``test/acc``, ``test/comp``, ``test/overall`` (evaluator ``dtu``) or ``test/gt_acc`` ...
 (``gt_depth``), plus per scan, and written to ``pointcloud_metrics.json``.
@@ -50,7 +50,7 @@ class TestTimeExport(L.Callback):
 
     Args:
         output_dir: root of every output (the run's output dir).
-        fusion: fusion preset name (``cvp``, ``mvsnet``, ``dynamic``, ``fusibile``, ``synthetic``).
+        fusion: a fusion preset, a name of :data:`mscvp_lit.fusion.FUSION_PRESETS`.
         fusion_overrides: settings replacing the preset's (fields of its ``FusionThresholds`` or
             ``FusibileSettings``).
         evaluator: point-cloud evaluation, ``dtu`` (DTU point clouds under ``dtu_gt_root``), ``gt_depth``

@@ -1,5 +1,5 @@
 """Fuse one scan, write its cloud and evaluate it: the step the test loop and
-``python -m mscvp_lit.fusion --run-dir`` share."""
+``python -m mscvp_lit.export --run-dir`` share."""
 
 from __future__ import annotations
 

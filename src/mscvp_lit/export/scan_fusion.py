@@ -25,18 +25,11 @@ class ScanFusion:
     def from_config(cls, preset: str, overrides: Mapping[str, Any] | None = None) -> ScanFusion:
         """The preset with ``overrides`` (config values: lists become tuples) replacing its settings;
         raises ValueError naming a key the preset lacks."""
-        settings = fusion_preset(preset)
-        allowed = settings.as_kwargs()
-        unknown = set(overrides or {}) - set(allowed)
-        if unknown:
-            raise ValueError(
-                f"unknown fusion_overrides {sorted(unknown)} for preset {preset!r}; allowed {sorted(allowed)}"
-            )
-        merged = {
+        given = {
             k: tuple(v) if isinstance(v, Sequence) and not isinstance(v, str) else v
-            for k, v in {**allowed, **dict(overrides or {})}.items()
+            for k, v in dict(overrides or {}).items()
         }
-        return cls(preset, settings.with_overrides(**merged))
+        return cls(preset, fusion_preset(preset).override(given, preset=preset))
 
     def fuse(self, scan: ScanViews, device: torch.device | str = "cpu") -> tuple[np.ndarray, np.ndarray]:
         """Fuse the scan's views on ``device``: points [N,3] float32, colors [N,3] uint8."""

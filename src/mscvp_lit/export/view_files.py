@@ -29,7 +29,7 @@ class ViewFiles:
     """Which per-view files to write.
 
     maps: PFM depth / confidence. cameras: camera files and each scan's pair list (scores 0), and
-    images: reference images, which ``python -m mscvp_lit.fusion --run-dir`` needs to fuse again.
+    images: reference images, which ``python -m mscvp_lit.export --run-dir`` needs to fuse again.
     previews: colourised PNGs. range_row_fraction: the image row of the range figure (fraction of the
     height). error_vmax: colour-scale maximum of the error preview (scene units; None: 2 % of the depth
     range).

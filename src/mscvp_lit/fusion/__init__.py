@@ -1,6 +1,7 @@
 """Depth-map fusion into coloured point clouds: :func:`fuse` with a named preset (geometric consistency or
-Gipuma's fusibile rule) and Gipuma workspace export. ``python -m mscvp_lit.fusion`` fuses a finished test
-run again (through :mod:`mscvp_lit.export`, like the test loop)."""
+Gipuma's fusibile rule) and Gipuma workspace export. ``python -m mscvp_lit.export`` fuses a finished test
+run again (like the test loop). ``rules``, ``presets``: the settings; ``consistency``, ``fusibile``: the
+methods; ``api``: :func:`fuse`."""
 
 from mscvp_lit.formats import write_ply
 from mscvp_lit.fusion.api import fuse, fusion_settings

@@ -1,4 +1,7 @@
-"""The one fusion entry point: :func:`fuse` runs a named preset's method with its thresholds."""
+"""The one fusion entry point: :func:`fuse` runs a named preset's method with its thresholds.
+
+Its keywords after ``preset`` are the settings of the methods (``setting_names()``, declared by the
+settings dataclasses in ``presets.py``); ``tests/test_fusion_settings.py`` checks that they agree."""
 
 from __future__ import annotations
 
@@ -9,7 +12,7 @@ import numpy as np
 from mscvp_lit.fusion.consistency import fuse_geometric
 from mscvp_lit.fusion.fusibile import fuse_fusibile
 from mscvp_lit.fusion.inputs import ArrayLike, check_pairs, prepare_inputs
-from mscvp_lit.fusion.presets import FusibileSettings, FusionSettings, fusion_preset
+from mscvp_lit.fusion.presets import FusibileSettings, FusionSettings, fusion_preset, setting_names
 
 
 def fusion_settings(preset: str = "cvp", **overrides: object) -> FusionSettings:
@@ -42,8 +45,8 @@ def fuse(
         pairs: per view, the source view indices (into V) to check against, best first. The fusibile
             method checks every view against all others and ignores them (None is allowed there).
         images: [V,H,W,3] uint8 RGB or None (then all points are grey 128).
-        preset: a name of ``FUSION_PRESETS`` (``cvp``, ``mvsnet``, ``dynamic``: geometric consistency,
-            ``consistency.py``; ``fusibile``: Gipuma's fusibile rule, ``fusibile.py``).
+        preset: a name of ``FUSION_PRESETS``; its method is geometric consistency (``consistency.py``,
+            :class:`FusionThresholds`) or Gipuma's fusibile rule (``fusibile.py``, :class:`FusibileSettings`).
         conf_threshold, reproj_px, rel_depth, min_views, disp_threshold, shared_intrinsics, image_rows: override the
             preset's value when given; a setting the preset's method lacks is an error (geometric:
             conf_threshold, reproj_px, rel_depth, min_views; fusibile: conf_threshold, disp_threshold,
@@ -52,16 +55,9 @@ def fuse(
         points [N,3] float32 world coordinates, colors [N,3] uint8 (numpy). Work runs on the device of
         ``depths`` (a CUDA tensor fuses on that GPU).
     """
-    settings = fusion_settings(
-        preset,
-        conf_threshold=conf_threshold,
-        reproj_px=reproj_px,
-        rel_depth=rel_depth,
-        min_views=min_views,
-        disp_threshold=disp_threshold,
-        shared_intrinsics=shared_intrinsics,
-        image_rows=image_rows,
-    )
+    # the keywords named like a setting (all of them, see the module docstring), before any other local
+    overrides = {name: value for name, value in locals().items() if name in setting_names()}
+    settings = fusion_settings(preset, **overrides)
     inputs = prepare_inputs(depths, confidences, intrinsics, extrinsics, images)
     num_views = inputs.depths.shape[0]
     if isinstance(settings, FusibileSettings):

@@ -20,38 +20,14 @@ device the depth maps are on. Called through :func:`mscvp_lit.fusion.fuse` (pres
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from mscvp_lit.fusion.inputs import FusionInputs
-
-if TYPE_CHECKING:
-    from mscvp_lit.fusion.presets import FusionThresholds
-
-
-def _as_rules(
-    reproj_px: float | Sequence[float], rel_depth: float | Sequence[float], min_views: int | Sequence[int]
-) -> list[tuple[float, float, int]]:
-    """Normalise scalar-or-sequence thresholds to a list of (reproj_px, rel_depth, min_views) rules."""
-    """Raises ValueError for sequences of different lengths or out-of-range values."""
-    values = [reproj_px, rel_depth, min_views]
-    lengths = {len(v) for v in values if isinstance(v, Sequence)}
-    if len(lengths) > 1:
-        raise ValueError(f"fusion thresholds: rule sequences differ in length: {lengths}")
-    n = lengths.pop() if lengths else 1
-    if n == 0:
-        raise ValueError("fusion thresholds: empty rule sequence")
-    expanded = [list(v) if isinstance(v, Sequence) else [v] * n for v in values]
-    rules = [(float(p), float(r), int(m)) for p, r, m in zip(*expanded)]
-    for p, r, m in rules:
-        if p <= 0 or r <= 0 or m < 0:
-            raise ValueError(
-                f"fusion thresholds: invalid consistency rule reproj_px={p}, rel_depth={r}, min_views={m}"
-            )
-    return rules
+from mscvp_lit.fusion.presets import FusionThresholds
+from mscvp_lit.fusion.rules import as_rules
 
 
 def _pixel_grid(height: int, width: int, device: torch.device) -> tuple[Tensor, Tensor]:
@@ -195,7 +171,7 @@ def fuse_geometric(
     num_views, height, width = depth_t.shape
     device = depth_t.device
     conf_threshold = settings.conf_threshold
-    rules = _as_rules(settings.reproj_px, settings.rel_depth, settings.min_views)
+    rules = as_rules(settings.reproj_px, settings.rel_depth, settings.min_views)
     xs, ys = _pixel_grid(height, width, device)
     all_points: list[np.ndarray] = []
     all_colors: list[np.ndarray] = []

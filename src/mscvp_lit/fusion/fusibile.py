@@ -59,16 +59,13 @@ What differs, and why:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from mscvp_lit.fusion.inputs import FusionInputs
-
-if TYPE_CHECKING:
-    from mscvp_lit.fusion.presets import FusibileSettings
+from mscvp_lit.fusion.presets import FusibileSettings
 
 
 @dataclass(frozen=True)

@@ -22,10 +22,28 @@ Gipuma's fusibile (``fusibile.py``, :class:`FusibileSettings`):
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar, TypeVar
 
+from mscvp_lit.fusion.rules import as_rules
+
 _S = TypeVar("_S", bound="_Settings")
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A setting's option of the re-fuse command (``--conf-threshold VALUE`` for ``conf_threshold``):
+    ``type`` parses the value, ``help`` is its help text. Settings without one are given in the config
+    (``fusion_overrides``) or as keywords of :func:`mscvp_lit.fusion.fuse` only."""
+
+    type: Callable[[str], object]
+    help: str
+
+
+def option(type: Callable[[str], object], help: str) -> dict[str, Flag]:
+    """The ``metadata`` of a settings field that has a command-line option."""
+    return {"flag": Flag(type, help)}
 
 
 class _Settings:
@@ -38,13 +56,21 @@ class _Settings:
 
     def with_overrides(self: _S, **overrides: Any) -> _S:
         """A copy with the non-None ``overrides`` replacing fields; a key the method lacks is an error."""
-        given = {k: v for k, v in overrides.items() if v is not None}
-        unknown = sorted(set(given) - {f.name for f in dataclasses.fields(self)})  # type: ignore[arg-type]
+        return self.override({k: v for k, v in overrides.items() if v is not None})
+
+    def override(self: _S, overrides: Mapping[str, Any], preset: str | None = None) -> _S:
+        """A copy with ``overrides`` replacing fields (a None value keeps the field); every key must be a
+        field of the method. ``preset``: the overrides are that preset's config ``fusion_overrides``
+        (the error names them so)."""
+        allowed = sorted(self.as_kwargs())
+        unknown = sorted(set(overrides) - set(allowed))
+        if unknown and preset is not None:
+            raise ValueError(f"unknown fusion_overrides {unknown} for preset {preset!r}; allowed {allowed}")
         if unknown:
             raise ValueError(
-                f"fusion: {unknown} do not apply to the {self.method} method; "
-                f"its settings are {sorted(self.as_kwargs())}"
+                f"fusion: {unknown} do not apply to the {self.method} method; its settings are {allowed}"
             )
+        given = {k: v for k, v in overrides.items() if v is not None}
         return dataclasses.replace(self, **given)  # type: ignore[type-var]
 
 
@@ -54,17 +80,15 @@ class FusionThresholds(_Settings):
 
     method: ClassVar[str] = "geometric"
 
-    conf_threshold: float
-    reproj_px: float | tuple[float, ...]
-    rel_depth: float | tuple[float, ...]
-    min_views: int | tuple[int, ...]
+    conf_threshold: float = field(metadata=option(float, "override the preset's value"))
+    reproj_px: float | tuple[float, ...] = field(metadata=option(float, "override (single rule)"))
+    rel_depth: float | tuple[float, ...] = field(metadata=option(float, "override (single rule)"))
+    min_views: int | tuple[int, ...] = field(metadata=option(int, "override (single rule)"))
 
     def __post_init__(self) -> None:
-        from mscvp_lit.fusion.consistency import _as_rules
-
         if not 0 <= self.conf_threshold <= 1:
             raise ValueError(f"fusion: conf_threshold must be in [0, 1], got {self.conf_threshold!r}")
-        _as_rules(self.reproj_px, self.rel_depth, self.min_views)  # raises on inconsistent rules
+        as_rules(self.reproj_px, self.rel_depth, self.min_views)  # raises on inconsistent rules
 
 
 @dataclass(frozen=True)
@@ -84,10 +108,12 @@ class FusibileSettings(_Settings):
     method: ClassVar[str] = "fusibile"
 
     conf_threshold: float
-    disp_threshold: float
+    disp_threshold: float = field(metadata=option(float, "override (fusibile)"))
     min_views: int
     shared_intrinsics: bool = True
-    image_rows: int | None = None
+    image_rows: int | None = field(
+        default=None, metadata=option(int, "fusibile: rows of the images (1200: the released DTU run)")
+    )
 
     def __post_init__(self) -> None:
         if not 0 <= self.conf_threshold <= 1:
@@ -106,6 +132,26 @@ class FusibileSettings(_Settings):
 
 
 FusionSettings = FusionThresholds | FusibileSettings
+SETTINGS_CLASSES: tuple[type[FusionThresholds], type[FusibileSettings]] = (FusionThresholds, FusibileSettings)
+
+
+def setting_names() -> tuple[str, ...]:
+    """Every setting of every method, in declaration order (geometric first): the keywords of
+    :func:`mscvp_lit.fusion.fuse`."""
+    names = [f.name for cls in SETTINGS_CLASSES for f in dataclasses.fields(cls)]
+    return tuple(dict.fromkeys(names))
+
+
+def setting_flags() -> dict[str, Flag]:
+    """Setting name -> its command-line option, for the settings that have one (in :func:`setting_names`
+    order; a setting two methods share is declared with its option once)."""
+    flags: dict[str, Flag] = {}
+    for cls in SETTINGS_CLASSES:
+        for setting in dataclasses.fields(cls):
+            if "flag" in setting.metadata:
+                flags.setdefault(setting.name, setting.metadata["flag"])
+    return flags
+
 
 _DYNAMIC_LEVELS = tuple(range(2, 11))
 
