@@ -79,6 +79,19 @@ def test_only_the_data_package_imports_data_io() -> None:
     outside = [p for p in sorted(PACKAGE.rglob("*.py")) if not p.is_relative_to(PACKAGE / "data")]
     for folder in ("tests", "bench", "scripts", "experiments"):
         outside += sorted((REPO / folder).rglob("*.py"))
+    outside.remove(Path(__file__).resolve())  # the re-export test below imports it on purpose
     assert len(outside) > 50
     importers = [str(p.relative_to(REPO)) for p in outside if "mscvp_lit.data.io" in imported_modules(p)]
     assert importers == [], "import mscvp_lit.formats / mscvp_lit.errors instead"
+
+
+def test_data_io_still_offers_what_the_data_modules_import() -> None:
+    import mscvp_lit.data.io as data_io
+    import mscvp_lit.errors
+    import mscvp_lit.formats
+
+    names = {"DataFormatError", "DEFAULT_DATA_HINT", *mscvp_lit.formats.__all__}
+    assert {"read_pfm", "write_scan_list", "pair_line_numbers", "DTU_NUM_DEPTH_PLANES"} <= names
+    for name in sorted(names):
+        source = mscvp_lit.errors if hasattr(mscvp_lit.errors, name) else mscvp_lit.formats
+        assert getattr(data_io, name) is getattr(source, name), name
