@@ -17,9 +17,10 @@ from lightning.pytorch.loggers import WandbLogger
 from torch.utils.data import DataLoader, Dataset
 
 from mscvp_lit.callbacks import TestTimeExport
-from mscvp_lit.data.io import DataFormatError, read_pfm
+from mscvp_lit.errors import DataFormatError
 from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
 from mscvp_lit.evaluation.gt_depth import backproject_depth
+from mscvp_lit.formats import read_pfm
 from test_fusion import make_scene
 
 VIEW_IDS = [0, 3, 4, 7, 8, 9]  # not contiguous, like real DTU subsets
@@ -306,7 +307,7 @@ def test_maps_only_mode_keeps_no_buffers(tmp_path: Path) -> None:
 
 
 def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from mscvp_lit.fusion.__main__ import main as refuse
+    from mscvp_lit.export.__main__ import main as refuse
 
     scenes = build_scans()
     out, _, _, _ = run_test(tmp_path, scenes, write_previews=False, range_figures_per_scan=0)

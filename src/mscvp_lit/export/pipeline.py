@@ -1,5 +1,5 @@
 """Fuse one scan, write its cloud and evaluate it: the step the test loop and
-``python -m mscvp_lit.fusion --run-dir`` share."""
+``python -m mscvp_lit.export --run-dir`` share."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import torch
 from mscvp_lit.export.evaluators import PointCloudEvaluator
 from mscvp_lit.export.scan import ScanViews
 from mscvp_lit.export.scan_fusion import ScanFusion
-from mscvp_lit.fusion.ply import write_ply
+from mscvp_lit.formats import write_ply
 
 
 def fuse_and_evaluate(

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from mscvp_lit.data.io import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
 from mscvp_lit.export.layout import RunLayout
 from mscvp_lit.export.records import ViewRecord
+from mscvp_lit.formats import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
 from mscvp_lit.visualization import (
     colorize_confidence,
     colorize_depth,
@@ -29,7 +29,7 @@ class ViewFiles:
     """Which per-view files to write.
 
     maps: PFM depth / confidence. cameras: camera files and each scan's pair list (scores 0), and
-    images: reference images, which ``python -m mscvp_lit.fusion --run-dir`` needs to fuse again.
+    images: reference images, which ``python -m mscvp_lit.export --run-dir`` needs to fuse again.
     previews: colourised PNGs. range_row_fraction: the image row of the range figure (fraction of the
     height). error_vmax: colour-scale maximum of the error preview (scene units; None: 2 % of the depth
     range).
