@@ -29,14 +29,15 @@ def available_net_configs() -> list[str]:
     return sorted(p.stem for p in (config_dir() / "model" / "net").glob("*.yaml"))
 
 
-def build_net(net_config: str, overrides: Sequence[str] = ()) -> nn.Module:
-    """Instantiate ``cfg.model.net`` for ``model/net=<net_config>`` plus ``overrides`` (random init)."""
+def build_net(net_config: str, overrides: Sequence[str] = ()) -> tuple[nn.Module, str]:
+    """``cfg.model.net`` for ``model/net=<net_config>`` plus ``overrides`` (random init), and how the test
+    step normalises its BatchNorm layers (``cfg.model.test_batchnorm``)."""
     if net_config not in available_net_configs():
         raise ValueError(
             f"no network config conf/model/net/{net_config}.yaml; available: {available_net_configs()}"
         )
     cfg = compose_main([f"model/net={net_config}", *overrides])
-    return hydra.utils.instantiate(cfg.model.net)
+    return hydra.utils.instantiate(cfg.model.net), str(cfg.model.test_batchnorm)
 
 
 def find_feature_extractor(net: nn.Module) -> nn.Module | None:

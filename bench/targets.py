@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -10,7 +9,6 @@ from torch import Tensor, nn
 
 from bench.compose import build_net, find_feature_extractor
 from mscvp_lit.models.batch_forward import forward_batch
-from mscvp_lit.models.components.unet import batch_statistics
 from mscvp_lit.types import MVSBatch
 
 # mode -> model/net config option: "default" is the paper's final model the app trains by default,
@@ -32,13 +30,11 @@ class ForwardTarget:
     batchnorm: str = "running"
 
 
-def _pyramid_target(net: nn.Module, description: str) -> ForwardTarget:
-    """Runs ``net`` as the test step does: BatchNorm as its ``eval_batchnorm`` says."""
-    batchnorm = getattr(net, "eval_batchnorm", "running")
+def _pyramid_target(net: nn.Module, batchnorm: str, description: str) -> ForwardTarget:
+    """Runs ``net`` as the test step does: BatchNorm as ``model.test_batchnorm`` says."""
 
     def depth(batch: MVSBatch, num_levels: int) -> Tensor:
-        with batch_statistics(net) if batchnorm == "batch" else contextlib.nullcontext():
-            return forward_batch(net, batch, num_levels)["depth"]
+        return forward_batch(net, batch, num_levels, batchnorm)["depth"]
 
     return ForwardTarget(net, depth, find_feature_extractor(net), description, batchnorm)
 
@@ -80,7 +76,7 @@ def build_target(mode: str, views: int, levels: int, overrides: Sequence[str] = 
     if mode in NET_CONFIGS:
         name = NET_CONFIGS[mode]
         description = " ".join([f"model/net={name}", *overrides])
-        return _pyramid_target(build_net(name, overrides), description)
+        return _pyramid_target(*build_net(name, overrides), description)
     if mode == "faithful":
         return _official_target(views, levels, overrides)
     raise ValueError(f"unknown forward mode {mode!r}; expected one of {[*NET_CONFIGS, 'faithful']}")

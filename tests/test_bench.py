@@ -240,7 +240,7 @@ def test_bf16_forward_record_uses_the_network_option_and_reports_its_deviation()
         levels=3,
         dtype="bfloat16",
         compare_to_float32=True,
-        net_overrides=("model.net.eval_batchnorm=running",),
+        net_overrides=("model.test_batchnorm=running",),
     )
     record = run_forward(spec, RunOptions(repeat=1))
     assert record["inference_dtype"] == "bfloat16" and record["memory_format"] == "channels_last"
@@ -270,8 +270,8 @@ def test_machine_gemm_record_counts_the_matmul_flops() -> None:
 
 def test_forward_record_normalises_as_the_test_step() -> None:
     """The default model is benchmarked with batch-statistics BatchNorm, as its test step runs;
-    ``model.net.eval_batchnorm=running`` measures the running-statistics path instead."""
+    ``model.test_batchnorm=running`` measures the running-statistics path instead."""
     spec = ForwardSpec(24, 32, views=3, levels=3)
     assert run_forward(spec, RunOptions(repeat=1))["batchnorm"] == "batch"
-    running = ForwardSpec(24, 32, views=3, levels=3, net_overrides=("model.net.eval_batchnorm=running",))
+    running = ForwardSpec(24, 32, views=3, levels=3, net_overrides=("model.test_batchnorm=running",))
     assert run_forward(running, RunOptions(repeat=1))["batchnorm"] == "running"

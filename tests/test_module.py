@@ -27,7 +27,7 @@ def _fresh_hydra() -> Iterator[None]:
 
 def _module(loss: torch.nn.Module, stop: bool = True) -> MVSModule:
     net = torch.nn.Linear(1, 1)
-    return MVSModule(net, loss, optimizer=torch.optim.Adam, stop_on_nonfinite=stop)
+    return MVSModule(net, loss, optimizer=torch.optim.Adam, stop_on_nonfinite_loss=stop)
 
 
 BATCH = {"scan": ["scan24"], "view_ids": torch.tensor([[3, 1, 2]])}
@@ -52,8 +52,8 @@ def test_stop_on_nonfinite_comes_from_the_top_level_flag(flag: bool) -> None:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("main", overrides=[f"stop_on_nonfinite_loss={str(flag).lower()}"])
     module = hydra.utils.instantiate(cfg.model)
-    assert module.stop_on_nonfinite is flag
-    assert module.hparams["stop_on_nonfinite"] is flag
+    assert module.stop_on_nonfinite_loss is flag
+    assert module.hparams["stop_on_nonfinite_loss"] is flag
 
 
 def _mscvp_module(*overrides: str) -> MVSModule:

@@ -20,7 +20,6 @@ from mscvp_lit.models.components import (
     UniformFullRange,
     VarianceBasedRange,
 )
-from mscvp_lit.models.components.unet import batch_statistics
 from mscvp_lit.models.execution import ExecutionSettings
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
@@ -211,8 +210,11 @@ def test_network_options_are_validated() -> None:
         _build(plan, execution=ExecutionSettings(inference_dtype="int8"))
     with pytest.raises(ValueError, match=r"max_unet_elements must be a positive integer or null, got 0"):
         ExecutionSettings(max_unet_elements=0)
-    with pytest.raises(ValueError, match=r"eval_batchnorm must be one of .* got 'train'"):
-        _build(plan, eval_batchnorm="train")
+    net = _build(plan)
+    with pytest.raises(ValueError, match=r"batchnorm must be one of .* got 'train'"):
+        net(*_batch(), batchnorm="train")
+    with pytest.raises(ValueError, match=r'batchnorm="running" needs the network in eval mode'):
+        net.train()(*_batch(), batchnorm="running")
 
 
 def test_warping_geometry_ignores_an_ambient_bf16_autocast() -> None:
@@ -264,7 +266,7 @@ def _randomise_batchnorm(net: torch.nn.Module) -> None:
 
 
 def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -> None:
-    """model.test_batchnorm=batch: every BatchNorm normalises with its input's statistics (as a network
+    """batchnorm="batch" (model.test_batchnorm=batch): every BatchNorm normalises with its input's statistics (as a network
     left in train mode does), whole volumes even where inference would band the UNet, and no running
     statistic changes."""
     net = _net("cvp").eval()
@@ -275,8 +277,7 @@ def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -
         running = net(*batch)
         # would band the finest UNet into rows
         net.execution = dataclasses.replace(net.execution, max_unet_elements=16 * 8 * 60 * 48)
-        with batch_statistics(net):
-            banded_request = net(*batch)
+        banded_request = net(*batch, batchnorm="batch")
         assert not any(m.training for m in net.modules() if isinstance(m, torch.nn.BatchNorm3d))
         # the reference: a network in train mode (batch statistics), but eval-mode hypotheses
         reference_net = _net("cvp").eval()

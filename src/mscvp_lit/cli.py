@@ -244,7 +244,7 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
         "peak_memory_bytes": peak_bytes,
         "peak_memory_kind": peak_kind,
         "test_seconds_per_view": test_seconds_per_view,
-        "test_num_levels": model.test_num_levels or getattr(model.net, "num_levels", None),
+        "test_num_levels": model.test_num_levels,
         "config_overrides": _task_overrides(),
         "global_step": int(trainer.global_step),
         "warnings": empty_cloud_warnings(callbacks) if cfg.get("test") else [],

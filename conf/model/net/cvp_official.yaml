@@ -8,14 +8,12 @@ defaults:
   - auf: none
   - warping: official
   - execution: official
+  # the module's test-time settings as the released eval.py (model.test_num_levels: 5, batch BatchNorm)
+  - /model/evaluation: released
   - _self_
 
 _target_: mscvp_lit.models.network.PyramidMVSNet
 num_levels: 3
-# evaluated as the released eval.sh / eval.py do unless model.test_num_levels / model.test_batchnorm say
-# otherwise: 5 pyramid levels (nscale 5) and batch-statistics BatchNorm (eval.py never calls model.eval())
-eval_num_levels: 5
-eval_batchnorm: batch
 # a pixel no source view sees keeps the network's soft-argmax over its zero cost, as released (such pixels
 # occur at the borders of ordinary inputs); the default network gives it the coarser depth, confidence 0
 unseen_pixels: official

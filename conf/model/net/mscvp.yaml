@@ -13,12 +13,6 @@ defaults:
 _target_: mscvp_lit.models.network.PyramidMVSNet
 # pyramid levels including the input, during training (test: model.test_num_levels, 3..7)
 num_levels: 3
-# evaluation defaults (model.test_num_levels / model.test_batchnorm override them): null = num_levels;
-# BatchNorm with each sample's own statistics at validation and test, as in training at batch size 1
-# and as the released eval.py normalises ("running": running statistics; experiments/README.md,
-# "Evaluation BatchNorm", has the measurements behind this default)
-eval_num_levels: null
-eval_batchnorm: batch
 # a pixel no source view sees at any hypothesis: the coarser level's depth (range middle at the coarsest
 # level) with confidence 0 ("official": the network's soft-argmax over its zero cost, as released)
 unseen_pixels: coarser

@@ -10,15 +10,21 @@ from torch import Tensor, nn
 from mscvp_lit.types import LevelOutput, MVSBatch, NetworkOutput
 
 
-def forward_batch(net: nn.Module, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
-    """``net(images, intrinsics, extrinsics, depth_min, depth_max, num_levels=...)`` from a batch."""
+def forward_batch(
+    net: nn.Module, batch: MVSBatch, num_levels: int | None = None, batchnorm: str | None = None
+) -> NetworkOutput:
+    """``net(images, intrinsics, extrinsics, depth_min, depth_max, num_levels=..., batchnorm=...)`` from
+    a batch (``batchnorm`` is passed only when given, for networks without that argument)."""
+    options: dict[str, Any] = {"num_levels": num_levels}
+    if batchnorm is not None:
+        options["batchnorm"] = batchnorm
     return net(
         batch["images"],
         batch["intrinsics"],
         batch["extrinsics"],
         batch["depth_min"],
         batch["depth_max"],
-        num_levels=num_levels,
+        **options,
     )
 
 

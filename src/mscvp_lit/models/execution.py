@@ -5,8 +5,9 @@
 rounding: bands overlap by more than the receptive field, and the geometry stays in float32 / float64.
 
 "Inference" has one definition here: no gradient is needed (``torch.is_grad_enabled()`` is false).
-Only then do the stages run in bands and under the inference dtype. The UNet is banded only when its
-BatchNorm layers use running statistics as well: batch statistics must come from a level's whole volume.
+Only then do the stages run in bands and under the inference dtype. The UNet is banded only when the
+network says its BatchNorm layers use running statistics as well: batch statistics must come from a
+level's whole volume.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from torch import Tensor, nn
 
 from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
-from mscvp_lit.models.components.unet import normalises_with_batch_statistics, regularize_in_row_bands
+from mscvp_lit.models.components.unet import regularize_in_row_bands
 from mscvp_lit.models.components.warping import HomographyWarper
 
 MEMORY_FORMATS = ("auto", "channels_last", "contiguous")
@@ -149,12 +150,12 @@ class Executor:
         assert cost is not None
         return cost, seen
 
-    def regularize(self, unet: nn.Module, cost: Tensor) -> Tensor:
+    def regularize(self, unet: nn.Module, cost: Tensor, batch_stats: bool) -> Tensor:
         """Logits [B, D, h, w] of a cost volume [B, C, D, h, w]; in inference banded by rows, unless the
-        UNet normalises with batch statistics."""
+        UNet normalises with batch statistics (``batch_stats``), which must come from the whole volume."""
         channels_last = self.settings.channels_last(cost.device)
         limit = self.settings.max_unet_elements
         with self.learned_layers(cost.device):
-            if not inference() or limit is None or normalises_with_batch_statistics(unet):
+            if not inference() or limit is None or batch_stats:
                 return unet(cost, channels_last=channels_last)
             return regularize_in_row_bands(unet, cost, limit, channels_last=channels_last)

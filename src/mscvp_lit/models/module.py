@@ -28,7 +28,7 @@ from mscvp_lit.diagnose.stages import (
     stage_statistics,
 )
 from mscvp_lit.models.batch_forward import concatenate_outputs, forward_batch, split_batch
-from mscvp_lit.models.components.unet import BATCHNORM_MODES, batch_statistics
+from mscvp_lit.models.components.unet import BATCHNORM_MODES
 from mscvp_lit.types import MVSBatch, NetworkOutput, TestStepOutput
 
 
@@ -63,14 +63,13 @@ class MVSModule(L.LightningModule):
         loss: module ``(output, depth_gt, mask) -> {"total": ..., <term>: ...}``.
         optimizer: partial optimiser factory taking ``params``.
         scheduler: partial LR-scheduler factory taking ``optimizer`` (or None).
-        test_num_levels: pyramid levels used by ``test_step`` (None: the network's ``eval_num_levels``,
-            which is its training value unless the network config says otherwise).
+        test_num_levels: pyramid levels used by ``test_step`` (None: the network's ``num_levels``, its
+            training value; the released eval.sh scripts use 5).
         test_batchnorm: how BatchNorm normalises in ``validation_step`` and ``test_step``: "batch" (each
             sample's level volumes supply the statistics, as in training at batch size 1 and as the
             released eval.py scripts normalise; a batch of several samples is run one sample at a time,
-            so that samples never share statistics) or "running" (running statistics); None: the
-            network's ``eval_batchnorm``.
-        stop_on_nonfinite: raise on a non-finite loss or gradient; otherwise skip the batch with a warning.
+            so that samples never share statistics) or "running" (running statistics).
+        stop_on_nonfinite_loss: raise on a non-finite loss or gradient; otherwise skip the batch with a warning.
         thresholds: error thresholds of the ``thres<t><unit>`` metrics.
         unit: unit suffix of those metric names ("mm" on DTU).
         compile: ``torch.compile`` the network's hot paths (``net.compile_hot_paths``) when the trainer
@@ -84,16 +83,19 @@ class MVSModule(L.LightningModule):
         optimizer: Callable[..., torch.optim.Optimizer],
         scheduler: Callable[..., Any] | None = None,
         test_num_levels: int | None = None,
-        test_batchnorm: str | None = None,
-        stop_on_nonfinite: bool = True,
+        test_batchnorm: str = "batch",
+        stop_on_nonfinite_loss: bool = True,
         thresholds: tuple[float, ...] = (2.0, 4.0, 8.0),
         unit: str = "mm",
         compile: bool | dict[str, Any] = False,
     ) -> None:
         super().__init__()
-        if test_batchnorm is not None and test_batchnorm not in BATCHNORM_MODES:
+        if test_batchnorm not in BATCHNORM_MODES:
+            raise ValueError(f"model.test_batchnorm must be one of {BATCHNORM_MODES}, got {test_batchnorm!r}")
+        plan_levels = len(getattr(net, "plan", ()))
+        if test_num_levels is not None and test_num_levels < plan_levels:
             raise ValueError(
-                f"model.test_batchnorm must be one of {BATCHNORM_MODES} or null, got {test_batchnorm!r}"
+                f"model.test_num_levels={test_num_levels} is smaller than the plan's {plan_levels} levels"
             )
         _check_level_weights(net, loss)
         thresholds = tuple(float(t) for t in thresholds)
@@ -102,7 +104,7 @@ class MVSModule(L.LightningModule):
             {
                 "test_num_levels": test_num_levels,
                 "test_batchnorm": test_batchnorm,
-                "stop_on_nonfinite": bool(stop_on_nonfinite),
+                "stop_on_nonfinite_loss": bool(stop_on_nonfinite_loss),
                 "thresholds": list(thresholds),
                 "unit": str(unit),
             },
@@ -113,10 +115,10 @@ class MVSModule(L.LightningModule):
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
         self.test_num_levels = (
-            test_num_levels if test_num_levels is not None else getattr(net, "eval_num_levels", None)
+            int(test_num_levels) if test_num_levels is not None else getattr(net, "num_levels", None)
         )
-        self.test_batchnorm = test_batchnorm or getattr(net, "eval_batchnorm", "running")
-        self.stop_on_nonfinite = stop_on_nonfinite
+        self.test_batchnorm = test_batchnorm
+        self.stop_on_nonfinite_loss = stop_on_nonfinite_loss
         self.val_metrics = PyramidDepthMetrics("val", thresholds, unit)
         self.test_metrics = PyramidDepthMetrics("test", thresholds, unit)
         self.test_seconds = 0.0
@@ -127,19 +129,19 @@ class MVSModule(L.LightningModule):
         self.val_stages = StageAccumulator()
 
     # ------------------------------------------------------------------ forward
-    def forward(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
-        return forward_batch(self.net, batch, num_levels)
+    def forward(
+        self, batch: MVSBatch, num_levels: int | None = None, batchnorm: str | None = None
+    ) -> NetworkOutput:
+        return forward_batch(self.net, batch, num_levels, batchnorm)
 
     def evaluate(self, batch: MVSBatch, num_levels: int | None = None) -> NetworkOutput:
         """The network's output at validation and test, with BatchNorm as ``test_batchnorm`` says."""
-        if self.test_batchnorm == "running":
-            return self(batch, num_levels)
-        with batch_statistics(self.net):
-            if batch["images"].shape[0] == 1:
-                return self(batch, num_levels)
-            return concatenate_outputs(
-                [self(sample, num_levels) for sample in split_batch(batch)]  # type: ignore[arg-type]
-            )
+        mode = self.test_batchnorm
+        if mode == "running" or batch["images"].shape[0] == 1:
+            return self(batch, num_levels, mode)
+        return concatenate_outputs(  # samples never share batch statistics
+            [self(sample, num_levels, mode) for sample in split_batch(batch)]  # type: ignore[arg-type]
+        )
 
     # ------------------------------------------------------------------ training
     def training_step(self, batch: MVSBatch, batch_idx: int) -> Tensor | None:
@@ -182,7 +184,7 @@ class MVSModule(L.LightningModule):
         message = (
             f"non-finite gradient at step {self.global_step} in {len(bad)} parameter(s), first: {bad[0]}"
         )
-        if self.stop_on_nonfinite:
+        if self.stop_on_nonfinite_loss:
             raise NonFiniteLossError(message + "; stopping so that no checkpoint gets NaN weights.")
         warnings.warn(message + "; the step is skipped.", stacklevel=1)
         self.skipped_batches += 1
@@ -198,7 +200,7 @@ class MVSModule(L.LightningModule):
         hint = str(getattr(self.loss_fn, "non_finite_hint", "")).strip().rstrip(".")
         if hint:  # the loss says what usually causes it
             message += f". {hint}"
-        if self.stop_on_nonfinite:
+        if self.stop_on_nonfinite_loss:
             raise NonFiniteLossError(
                 message + ". Stopping; set stop_on_nonfinite_loss=false to skip such batches."
             )

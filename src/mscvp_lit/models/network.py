@@ -15,7 +15,12 @@ from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor
 from mscvp_lit.models.components.hypotheses import LevelContext, upsample_map
 from mscvp_lit.models.components.precision import full_precision
-from mscvp_lit.models.components.unet import BATCHNORM_MODES, CostRegularizationUNet, Regularizers
+from mscvp_lit.models.components.unet import (
+    BATCHNORM_MODES,
+    CostRegularizationUNet,
+    Regularizers,
+    batch_statistics,
+)
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.execution import ExecutionSettings, Executor
 from mscvp_lit.models.plan import HypothesisPlan
@@ -40,12 +45,6 @@ class PyramidMVSNet(nn.Module):
         execution: how the network runs (band limits, memory format, inference dtype), apart from what
             it computes; an :class:`~mscvp_lit.models.execution.ExecutionSettings` or a mapping of its
             fields (None: the defaults).
-        eval_num_levels: pyramid levels this network is evaluated with unless the caller says otherwise
-            (None: ``num_levels``); the released eval.sh scripts use 5.
-        eval_batchnorm: how its BatchNorm layers normalise at evaluation unless the caller says otherwise:
-            "batch" (the statistics of each level's whole cost volume, as in training at batch size 1
-            and as the released eval.py scripts, which never call ``model.eval()``) or "running"
-            (running statistics, ``model.eval()``).
         unseen_pixels: the depth of a pixel that no source view sees at any hypothesis (its cost volume
             is all zero): "coarser" (the coarser level's depth, the range middle at the coarsest level,
             with confidence 0) or "official" (the soft-argmax over the zero cost, as the released code;
@@ -67,8 +66,6 @@ class PyramidMVSNet(nn.Module):
         warping: HomographyWarper | None = None,
         num_levels: int = 3,
         execution: ExecutionSettings | Mapping[str, Any] | None = None,
-        eval_num_levels: int | None = None,
-        eval_batchnorm: str = "batch",
         unseen_pixels: str = "coarser",
         level_intrinsics: str = "scale",
     ) -> None:
@@ -76,12 +73,6 @@ class PyramidMVSNet(nn.Module):
         if unseen_pixels not in UNSEEN_PIXELS:
             raise ValueError(f"unseen_pixels must be one of {UNSEEN_PIXELS}, got {unseen_pixels!r}")
         self.level_intrinsics = check_intrinsics_convention(level_intrinsics)
-        if eval_batchnorm not in BATCHNORM_MODES:
-            raise ValueError(f"eval_batchnorm must be one of {BATCHNORM_MODES}, got {eval_batchnorm!r}")
-        if eval_num_levels is not None and eval_num_levels < len(plan):
-            raise ValueError(
-                f"eval_num_levels={eval_num_levels} is smaller than the plan's {len(plan)} levels"
-            )
         if not isinstance(plan, HypothesisPlan):
             plan = HypothesisPlan(plan)  # type: ignore[arg-type]
         if num_levels < 1:
@@ -109,8 +100,6 @@ class PyramidMVSNet(nn.Module):
         self.warping = warping if warping is not None else HomographyWarper()
         self.num_levels = num_levels
         self.execution = execution
-        self.eval_num_levels = num_levels if eval_num_levels is None else int(eval_num_levels)
-        self.eval_batchnorm = eval_batchnorm
         self.unseen_pixels = unseen_pixels
 
     @property
@@ -162,12 +151,14 @@ class PyramidMVSNet(nn.Module):
                 names.append(name)
         return names
 
-    def _stage(self, ctx: LevelContext, features: Tensor) -> LevelOutput:
+    def _stage(self, ctx: LevelContext, features: Tensor, batch_stats: bool) -> LevelOutput:
         """One pyramid level: hypotheses, warp and cost, regularise, softmax, depth (and AUF).
 
         Args:
             ctx: the level's cameras, depth range and the coarser level's output.
             features: [B, V, C, h, w] of this level, reference first.
+            batch_stats: the BatchNorm layers normalise with their input's statistics (the UNet then
+                regularises the level's whole volume at once).
         """
         entry = self.plan.entry(ctx.stage)
         with full_precision(features.device):
@@ -180,7 +171,8 @@ class PyramidMVSNet(nn.Module):
             self.warping, self.cost_volume, features[:, 0], features[:, 1:], hypotheses, rot, trans
         )
         del features  # the caller holds no other reference: freed before the UNet runs
-        logits = self._executor.regularize(self.regularizers.select(entry.regularizer_role), cost)
+        unet = self.regularizers.select(entry.regularizer_role)
+        logits = self._executor.regularize(unet, cost, batch_stats=batch_stats)
         del cost
         # float32 even under bf16 autocast: near-uniform probabilities would otherwise bias the depth
         prob = torch.softmax(logits, dim=1, dtype=torch.float32)
@@ -218,6 +210,7 @@ class PyramidMVSNet(nn.Module):
         depth_min: Tensor,
         depth_max: Tensor,
         num_levels: int | None = None,
+        batchnorm: str | None = None,
     ) -> NetworkOutput:
         """Estimate the reference view's depth.
 
@@ -225,9 +218,33 @@ class PyramidMVSNet(nn.Module):
             images: [B, V, 3, H, W] reference first; intrinsics [B, V, 3, 3] at H x W;
             extrinsics: [B, V, 4, 4] world-to-camera; depth_min, depth_max: [B] (float64).
             num_levels: pyramid levels (None: the training value).
+            batchnorm: how the BatchNorm layers normalise: "batch" (the statistics of each level's
+                volume, as in training and as the released eval.py scripts, which never call
+                ``model.eval()``; running statistics are not updated), "running" (running statistics;
+                only in eval mode) or None (as the layers' mode says: batch in training, running in eval).
         Returns:
             NetworkOutput with levels coarsest first (plan order); ``depth`` is the finest level's.
         """
+        if batchnorm is not None and batchnorm not in BATCHNORM_MODES:
+            raise ValueError(f"batchnorm must be one of {BATCHNORM_MODES} or None, got {batchnorm!r}")
+        if batchnorm == "running" and self.training:
+            raise ValueError('batchnorm="running" needs the network in eval mode (net.eval())')
+        if batchnorm == "batch":
+            with batch_statistics(self):
+                return self._forward(images, intrinsics, extrinsics, depth_min, depth_max, num_levels, True)
+        return self._forward(images, intrinsics, extrinsics, depth_min, depth_max, num_levels, self.training)
+
+    def _forward(
+        self,
+        images: Tensor,
+        intrinsics: Tensor,
+        extrinsics: Tensor,
+        depth_min: Tensor,
+        depth_max: Tensor,
+        num_levels: int | None,
+        batch_stats: bool,
+    ) -> NetworkOutput:
+        """:meth:`forward` with the BatchNorm mode settled (``batch_stats``: input statistics)."""
         self._check_inputs(images, intrinsics, extrinsics, depth_min)
         num_levels = self.num_levels if num_levels is None else int(num_levels)
         if num_levels < len(self.plan):
@@ -257,7 +274,7 @@ class PyramidMVSNet(nn.Module):
                 src_intrinsics=k_level[:, 1:],
                 src_extrinsics=extrinsics[:, 1:],
             )
-            levels.append(self._stage(ctx, features.pop()))
+            levels.append(self._stage(ctx, features.pop(), batch_stats))
         finest = levels[-1]
         seen = finest["seen"]
         confidence = photometric_confidence(finest["prob"])

@@ -21,11 +21,6 @@ REGULARIZER_ROLES = ("long_range", "refine")
 BATCHNORM_MODES = ("running", "batch")
 
 
-def normalises_with_batch_statistics(module: nn.Module) -> bool:
-    """Whether any BatchNorm inside ``module`` normalises with the statistics of its input batch."""
-    return any(isinstance(m, nn.modules.batchnorm._BatchNorm) and m.training for m in module.modules())
-
-
 @contextlib.contextmanager
 def batch_statistics(module: nn.Module) -> Iterator[None]:
     """Every BatchNorm in ``module`` normalises with its input's own statistics, running ones untouched.
