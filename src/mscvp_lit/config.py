@@ -31,6 +31,7 @@ def _get(cfg: DictConfig, key: str) -> Any:
 def validate_config(cfg: DictConfig) -> None:
     """Check the composed config once at start-up; raise :class:`ConfigError` listing every problem."""
     from mscvp_lit.config_types import type_problems
+    from mscvp_lit.losses.levels import resolve_level_weights
 
     problems: list[str] = []
     for group in ("data", "model", "trainer"):
@@ -62,11 +63,11 @@ def validate_config(cfg: DictConfig) -> None:
         if value is not None and (not isinstance(value, int) or value < 1):
             problems.append(f"{key}={value} must be a positive integer")
     weights, levels = _get(cfg, "model.loss.level_weights"), _get(cfg, "model.net.num_levels")
-    if weights is not None and isinstance(levels, int) and len(weights) != levels:
-        problems.append(
-            f"model.loss.level_weights={list(weights)} has {len(weights)} entries but model.net.num_levels={levels}: "
-            "give one weight per trained level, coarsest first"
-        )
+    if weights is not None and isinstance(levels, int) and levels >= 1:
+        try:  # the losses' own rule
+            resolve_level_weights(list(weights), levels)
+        except (TypeError, ValueError) as err:
+            problems.append(str(err))
     batch_size = _get(cfg, "data.batch_size")
     if batch_size is not None and (not isinstance(batch_size, int) or batch_size < 1):
         problems.append(f"data.batch_size={batch_size} must be a positive integer")

@@ -94,9 +94,10 @@ def resolve_level_weights(weights: Sequence[float] | None, num_levels: int) -> l
     resolved = [float(w) for w in weights]
     if len(resolved) != num_levels:
         raise ValueError(
-            f"level_weights has {len(resolved)} entries {resolved} but the network trains {num_levels} "
-            f"levels; give one weight per level, coarsest first (e.g. model.loss.level_weights=[...]), "
-            "or null for 1.0 each"
+            f"model.loss.level_weights has {len(resolved)} entries {resolved} but model.net.num_levels "
+            f"trains {num_levels} levels: give one weight per level, coarsest first (the paper's omega = "
+            "[0.5, 1.0, 2.0] for 3 levels), null for 1.0 each, or pick a level reading "
+            "(protocol/levels=released or protocol/levels=resolution_labels)"
         )
     return resolved
 

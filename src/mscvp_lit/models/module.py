@@ -43,16 +43,12 @@ def describe_batch(batch: MVSBatch) -> str:
 
 
 def _check_level_weights(net: nn.Module, loss: nn.Module) -> None:
-    """A loss with per-level weights must have exactly one per trained level (start-up error otherwise)."""
-    weights = getattr(loss, "level_weights", None)
+    """A loss with per-level weights must have one per trained level: the loss's own rule
+    (``weights_for``, :func:`~mscvp_lit.losses.levels.resolve_level_weights`), checked at start-up."""
+    weights_for = getattr(loss, "weights_for", None)
     levels = getattr(net, "num_levels", None)
-    if weights is None or levels is None or len(weights) == levels:
-        return
-    raise ValueError(
-        f"model.loss.level_weights has {len(weights)} entries {list(weights)} but model.net.num_levels "
-        f"trains {levels} levels: give one weight per level, coarsest first (the paper's omega = "
-        "[0.5, 1.0, 2.0] for 3 levels), or pick a level reading with protocol/levels=..."
-    )
+    if weights_for is not None and levels is not None:
+        weights_for(levels)
 
 
 class MVSModule(L.LightningModule):
