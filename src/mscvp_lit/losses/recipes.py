@@ -112,6 +112,16 @@ class MVSLoss(nn.Module):
     def weights_for(self, num_levels: int) -> list[float]:
         return resolve_level_weights(self.level_weights, num_levels)
 
+    def level_regressions(
+        self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
+    ) -> list[Tensor]:
+        """The depth regression (``self.regression``) of every level over its valid pixels, coarsest
+        first: the ``stage<i>_sl1`` terms."""
+        return [
+            regression_loss(self.regression, level["depth"], gt, valid)
+            for level, (gt, valid) in zip(levels, ground_truth)
+        ]
+
     def level_ground_truth(
         self, levels: list[LevelOutput], depth_gt: Tensor, mask: Tensor
     ) -> list[tuple[Tensor, Tensor]]:
@@ -182,13 +192,10 @@ class CVPLoss(MVSLoss):
         self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
     ) -> dict[str, Tensor]:
         weights = self.weights_for(len(levels))
-        terms: dict[str, Tensor] = {}
-        weighted = []
-        for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
-            sl1 = regression_loss(self.regression, level["depth"], gt, valid)
-            terms[f"stage{index}_sl1"] = sl1
-            weighted.append(sl1 * weights[index])
-        return {"total": sum(weighted), **terms}  # type: ignore[dict-item]
+        regressions = self.level_regressions(levels, ground_truth)
+        terms = {f"stage{index}_sl1": sl1 for index, sl1 in enumerate(regressions)}
+        total = sum(sl1 * weight for sl1, weight in zip(regressions, weights))
+        return {"total": total, **terms}  # type: ignore[dict-item]
 
 
 class ReleasedLoss(MVSLoss):
@@ -245,11 +252,11 @@ class ReleasedLoss(MVSLoss):
         self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
     ) -> dict[str, Tensor]:
         weights = self.weights_for(len(levels))
+        regressions = self.level_regressions(levels, ground_truth)
         terms: dict[str, Tensor] = {}
         weighted = []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
-            sl1 = regression_loss(self.regression, level["depth"], gt, valid)
-            terms[f"stage{index}_sl1"] = sl1
+            sl1 = terms[f"stage{index}_sl1"] = regressions[index]
             if not has_auf(level, index):
                 weighted.append(sl1 * weights[index])
                 continue
@@ -350,11 +357,11 @@ class PaperLoss(MVSLoss):
         self, levels: list[LevelOutput], ground_truth: list[tuple[Tensor, Tensor]]
     ) -> dict[str, Tensor]:
         weights = self.weights_for(len(levels))
+        regressions = self.level_regressions(levels, ground_truth)
         terms: dict[str, Tensor] = {}
         regression, focal_sum, conf_sum = [], [], []
         for index, (level, (gt, valid)) in enumerate(zip(levels, ground_truth)):
-            sl1 = regression_loss(self.regression, level["depth"], gt, valid)
-            terms[f"stage{index}_sl1"] = sl1
+            sl1 = terms[f"stage{index}_sl1"] = regressions[index]
             regression.append(sl1 * weights[index])
             if not has_auf(level, index):
                 continue
