@@ -122,4 +122,27 @@ def test_validator_collects_every_problem(tmp_path: Path) -> None:
 
 
 def test_validator_accepts_the_default_config(tmp_path: Path) -> None:
-    validate_config(compose_app([], tmp_path))
+    cfg = compose_app([], tmp_path)
+    validate_config(cfg)  # the main job's config has no problem
+    cfg.data.batch_size = 0  # the same config with one bad value does
+    with pytest.raises(ConfigError, match=r"data.batch_size=0"):
+        validate_config(cfg)
+
+
+def test_a_stage_strategy_is_one_group_override(tmp_path: Path) -> None:
+    """Plans pull each stage's strategy from model/net/strategy: swapping one is a single override."""
+    default = hydra.utils.instantiate(compose_app([], tmp_path).model.net.plan)
+    swapped = hydra.utils.instantiate(
+        compose_app(
+            ["model/net/strategy@model.net.plan.levels.stage2.strategy=dhs3"], tmp_path
+        ).model.net.plan
+    )
+    names = [type(entry.strategy).__name__ for entry in default.levels]
+    assert names == ["UniformFullRange", "VarianceBasedRange", "EpipolarHypotheses"]
+    assert [type(entry.strategy).__name__ for entry in swapped.levels] == [
+        "UniformFullRange",
+        "EpipolarHypotheses",
+        "EpipolarHypotheses",
+    ]
+    assert swapped.auf_stage == default.auf_stage == 1  # the stage keeps its AUF flag and UNet role
+    assert swapped.levels[1].regularizer_role == "long_range"

@@ -173,6 +173,20 @@ def test_constructor_validates_plan() -> None:
         net(*_batch(), num_levels=1)
 
 
+def test_plan_stages_by_name_keep_the_stage_order() -> None:
+    """The config form names stages stage1, stage2, ...: the order is the numbers', not the keys'."""
+    stages = {
+        "stage2": {"strategy": EpipolarHypotheses(8), "regularizer": "refine"},
+        "stage1": {"strategy": UniformFullRange(48), "regularizer": "long_range"},
+    }
+    plan = HypothesisPlan(stages)
+    assert [type(e.strategy).__name__ for e in plan.levels] == ["UniformFullRange", "EpipolarHypotheses"]
+    with pytest.raises(ValueError, match=r"named stage1, stage2, .* got 'fine'"):
+        HypothesisPlan({"stage1": stages["stage1"], "fine": stages["stage2"]})
+    with pytest.raises(ValueError, match=r"stage1..stage2 without gaps"):
+        HypothesisPlan({"stage1": stages["stage1"], "stage3": stages["stage2"]})
+
+
 def test_memory_formats_give_the_same_depth() -> None:
     batch = _batch(height=32, width=40)
     depths = {}

@@ -249,8 +249,8 @@ def test_a_text_file_as_checkpoint_is_named(tmp_path: Path, content: str) -> Non
         ("model.net.num_level=3", "did you mean model.net.num_levels=3?"),
         ("seeed=1", "did you mean seed=1?"),
         (
-            "model.net.plan.levels.0.strategy.num_hypothesis=8",
-            "did you mean model.net.plan.levels.0.strategy.num_hypotheses=8?",
+            "model.net.plan.levels.stage1.strategy.num_hypothesis=8",
+            "did you mean model.net.plan.levels.stage1.strategy.num_hypotheses=8?",
         ),
         ("data.zzzz=1", "data has no key 'zzzz'; its keys: _target_, batch_size"),
     ],
@@ -270,7 +270,7 @@ def test_nested_key_typos_get_the_right_override(override: str, expected: str) -
     [
         ("data.train_resize=128", "data.train_resize=128 has the wrong type: SyntheticDataModule expects"),
         (
-            "model.net.plan.levels.0.strategy.num_hypotheses=abc",
+            "model.net.plan.levels.stage1.strategy.num_hypotheses=abc",
             "num_hypotheses='abc' has the wrong type: UniformFullRange expects int",
         ),
         ("data.pin_memory=3", "data.pin_memory=3 has the wrong type: SyntheticDataModule expects bool"),

@@ -24,7 +24,8 @@ from mscvp_lit.models.network import PyramidMVSNet
 # the CPU); the test-mode fixtures hold with it. The inference chunk limits keep their defaults too.
 OFFICIAL_MEMORY_FORMAT = {"train": "contiguous", "test": "auto"}
 # variant -> (net config, plan index of its DHS3 entry)
-OFFICIAL_NETS = {"cvp_mvsnet": ("cvp_official", 1), "mscvp_mvsnet": ("mscvp_official", 2)}
+# variant -> (model/net config, the plan stage with DHS3)
+OFFICIAL_NETS = {"cvp_mvsnet": ("cvp_official", "stage2"), "mscvp_mvsnet": ("mscvp_official", "stage3")}
 
 
 @contextlib.contextmanager
@@ -63,6 +64,6 @@ def official_net_config(variant: str, num_levels: int, mode: str) -> DictConfig:
 def faithful_network(variant: str, num_levels: int, mode: str) -> PyramidMVSNet:
     """PyramidMVSNet with the official settings of ``variant`` (see :func:`official_net_config`)."""
     cfg = official_net_config(variant, num_levels, mode)
-    if num_levels < len(cfg.plan.levels):  # fewer levels than the official plan (e.g. 2-level fixtures)
-        cfg.plan.levels = cfg.plan.levels[:num_levels]
+    for stage in range(num_levels + 1, len(cfg.plan.levels) + 1):  # fewer levels (e.g. 2-level fixtures)
+        del cfg.plan.levels[f"stage{stage}"]
     return hydra.utils.instantiate(cfg)

@@ -38,15 +38,36 @@ class LevelPlan(nn.Module):
         return f"regularizer={self.regularizer_role!r}, auf={self.carries_auf}"
 
 
-class HypothesisPlan(nn.Module):
-    """Coarsest-first list of :class:`LevelPlan`; the last entry repeats for extra finer levels.
+def _stage_entries(levels: Mapping[str, Any]) -> list[Any]:
+    """The values of ``{"stage1": ..., "stage2": ...}`` (the config's form) in stage order."""
+    stages: dict[int, Any] = {}
+    for key, entry in levels.items():
+        name = str(key)
+        number = name.removeprefix("stage")
+        if not name.startswith("stage") or not number.isdigit() or int(number) < 1:
+            raise ValueError(f"plan levels are named stage1, stage2, ... (coarsest first), got {name!r}")
+        stages[int(number)] = entry
+    if sorted(stages) != list(range(1, len(stages) + 1)):
+        raise ValueError(
+            f"plan levels must be stage1..stage{len(stages)} without gaps, got {sorted(map(str, levels))}"
+        )
+    return [stages[number] for number in sorted(stages)]
 
-    At most one entry carries the AUF head, at its own stage only (a repeated last entry does not).
+
+class HypothesisPlan(nn.Module):
+    """Coarsest-first :class:`LevelPlan` entries; the last entry repeats for extra finer levels.
+
+    ``levels`` is a list, or a mapping ``stage1``, ``stage2``, ... (the config form: ``conf/model/net/plan``
+    pulls each stage's strategy from the ``model/net/strategy`` group). At most one entry carries the AUF
+    head, at its own stage only (a repeated last entry does not).
     """
 
-    def __init__(self, levels: Sequence[LevelPlan | Mapping[str, Any]]) -> None:
+    def __init__(
+        self, levels: Sequence[LevelPlan | Mapping[str, Any]] | Mapping[str, LevelPlan | Mapping[str, Any]]
+    ) -> None:
         super().__init__()
-        entries = [entry if isinstance(entry, LevelPlan) else LevelPlan(**dict(entry)) for entry in levels]
+        ordered = _stage_entries(levels) if isinstance(levels, Mapping) else list(levels)
+        entries = [entry if isinstance(entry, LevelPlan) else LevelPlan(**dict(entry)) for entry in ordered]
         if not entries:
             raise ValueError("a hypothesis plan needs at least one level")
         auf_stages = [stage for stage, entry in enumerate(entries) if entry.carries_auf]

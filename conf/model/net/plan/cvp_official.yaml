@@ -1,18 +1,11 @@
-# CVP-MVSNet as released: fixed 6.8085 mm DHS3 interval while training, official epipolar solve
+# CVP-MVSNet as released: two plan entries (DHS1(48), then DHS3(8) repeated), the AUF flag on stage 2 and
+# the refine role from stage 2 on; fixed 6.8085 mm DHS3 interval while training, official epipolar solve
+defaults:
+  - /model/net/strategy@levels.stage1.strategy: dhs1
+  - /model/net/strategy@levels.stage2.strategy: dhs3_official
+  - _self_
+
 _target_: mscvp_lit.models.plan.HypothesisPlan
 levels:
-  - _target_: mscvp_lit.models.plan.LevelPlan
-    regularizer: long_range
-    strategy:
-      _target_: mscvp_lit.models.components.hypotheses.UniformFullRange
-      num_hypotheses: 48
-  - _target_: mscvp_lit.models.plan.LevelPlan
-    regularizer: refine
-    auf: true
-    strategy:
-      _target_: mscvp_lit.models.components.hypotheses.EpipolarHypotheses
-      num_hypotheses: 8
-      pixel_interval: 1.0
-      train_interval: 6.8085
-      test_interval: null
-      solver: official
+  stage1: {regularizer: long_range}
+  stage2: {regularizer: refine, auf: true}
