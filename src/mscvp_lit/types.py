@@ -79,13 +79,6 @@ class NetworkOutput(TypedDict):
     unseen_fraction: NotRequired[Tensor]
 
 
-class LossOutput(TypedDict, total=False):
-    """Loss terms. ``total`` is what is optimised; every other entry is a detached-or-not scalar term
-    that is logged as ``train/loss_<name>``."""
-
-    total: Tensor
-
-
 class TestLevelOutput(TypedDict):
     """One pyramid level of a test result.
 
