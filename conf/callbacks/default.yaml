@@ -2,4 +2,5 @@ defaults:
   - model_checkpoint
   - progress
   - test_export
+  - validation_previews
   - _self_

@@ -51,6 +51,22 @@ def _check_level_weights(net: nn.Module, loss: nn.Module) -> None:
         weights_for(levels)
 
 
+def step_result(output: NetworkOutput) -> TestStepOutput:
+    """The detached depth [B,H,W], confidence [B,H,W] and each level's depth and search range [B,h,w]."""
+    return {
+        "depth": output["depth"].detach(),
+        "confidence": output["confidence"].detach(),
+        "levels": [
+            {
+                "depth": lv["depth"].detach(),
+                "hyp_min": lv["hypotheses"].detach().amin(1),
+                "hyp_max": lv["hypotheses"].detach().amax(1),
+            }
+            for lv in output["levels"]
+        ],
+    }
+
+
 class MVSModule(L.LightningModule):
     """Training, validation and test loops for a multi-view stereo network.
 
@@ -204,9 +220,11 @@ class MVSModule(L.LightningModule):
         self.skipped_batches += 1
 
     # ------------------------------------------------------------------ validation
-    def validation_step(self, batch: MVSBatch, batch_idx: int) -> None:
+    def validation_step(self, batch: MVSBatch, batch_idx: int) -> TestStepOutput | None:
+        """Logs the validation loss, metrics and stage statistics; returns the detached depth, confidence
+        and per-level ranges (what the validation preview callback draws)."""
         if "depth" not in batch:  # nothing to score: do not run the network for it
-            return
+            return None
         output = self.evaluate(batch)
         batch_size = batch["images"].shape[0]
         terms = self.loss_fn(output, batch["depth"], batch["mask"])
@@ -217,6 +235,7 @@ class MVSModule(L.LightningModule):
         self.val_stages.update(
             stage_statistics(output["levels"], batch["depth_min"], batch["depth_max"]), batch_size
         )
+        return step_result(output)
 
     def on_validation_epoch_end(self) -> None:
         self._log_metrics(self.val_metrics)
@@ -259,18 +278,7 @@ class MVSModule(L.LightningModule):
             self.test_metrics.update(
                 output["depth"], [lv["depth"] for lv in output["levels"]], batch["depth"], batch["mask"]
             )
-        result: TestStepOutput = {
-            "depth": output["depth"].detach(),
-            "confidence": output["confidence"].detach(),
-            "levels": [
-                {
-                    "depth": lv["depth"].detach(),
-                    "hyp_min": lv["hypotheses"].detach().amin(1),
-                    "hyp_max": lv["hypotheses"].detach().amax(1),
-                }
-                for lv in output["levels"]
-            ],
-        }
+        result = step_result(output)
         if "unseen_fraction" in output:  # the pair list's fault when high: no source sees those pixels
             result["unseen_fraction"] = output["unseen_fraction"].detach()
             self.log(
