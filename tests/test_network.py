@@ -20,7 +20,6 @@ from mscvp_lit.models.components import (
     UniformFullRange,
     VarianceBasedRange,
 )
-from mscvp_lit.models.components.unet import batch_statistics
 from mscvp_lit.models.execution import ExecutionSettings
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.models.plan import HypothesisPlan, LevelPlan
@@ -174,6 +173,20 @@ def test_constructor_validates_plan() -> None:
         net(*_batch(), num_levels=1)
 
 
+def test_plan_stages_by_name_keep_the_stage_order() -> None:
+    """The config form names stages stage1, stage2, ...: the order is the numbers', not the keys'."""
+    stages = {
+        "stage2": {"strategy": EpipolarHypotheses(8), "regularizer": "refine"},
+        "stage1": {"strategy": UniformFullRange(48), "regularizer": "long_range"},
+    }
+    plan = HypothesisPlan(stages)
+    assert [type(e.strategy).__name__ for e in plan.levels] == ["UniformFullRange", "EpipolarHypotheses"]
+    with pytest.raises(ValueError, match=r"named stage1, stage2, .* got 'fine'"):
+        HypothesisPlan({"stage1": stages["stage1"], "fine": stages["stage2"]})
+    with pytest.raises(ValueError, match=r"stage1..stage2 without gaps"):
+        HypothesisPlan({"stage1": stages["stage1"], "stage3": stages["stage2"]})
+
+
 def test_memory_formats_give_the_same_depth() -> None:
     batch = _batch(height=32, width=40)
     depths = {}
@@ -211,8 +224,11 @@ def test_network_options_are_validated() -> None:
         _build(plan, execution=ExecutionSettings(inference_dtype="int8"))
     with pytest.raises(ValueError, match=r"max_unet_elements must be a positive integer or null, got 0"):
         ExecutionSettings(max_unet_elements=0)
-    with pytest.raises(ValueError, match=r"eval_batchnorm must be one of .* got 'train'"):
-        _build(plan, eval_batchnorm="train")
+    net = _build(plan)
+    with pytest.raises(ValueError, match=r"batchnorm must be one of .* got 'train'"):
+        net(*_batch(), batchnorm="train")
+    with pytest.raises(ValueError, match=r'batchnorm="running" needs the network in eval mode'):
+        net.train()(*_batch(), batchnorm="running")
 
 
 def test_warping_geometry_ignores_an_ambient_bf16_autocast() -> None:
@@ -264,7 +280,7 @@ def _randomise_batchnorm(net: torch.nn.Module) -> None:
 
 
 def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -> None:
-    """model.test_batchnorm=batch: every BatchNorm normalises with its input's statistics (as a network
+    """batchnorm="batch" (model.test_batchnorm=batch): every BatchNorm normalises with its input's statistics (as a network
     left in train mode does), whole volumes even where inference would band the UNet, and no running
     statistic changes."""
     net = _net("cvp").eval()
@@ -275,8 +291,7 @@ def test_batch_statistics_batchnorm_uses_each_volume_and_keeps_running_stats() -
         running = net(*batch)
         # would band the finest UNet into rows
         net.execution = dataclasses.replace(net.execution, max_unet_elements=16 * 8 * 60 * 48)
-        with batch_statistics(net):
-            banded_request = net(*batch)
+        banded_request = net(*batch, batchnorm="batch")
         assert not any(m.training for m in net.modules() if isinstance(m, torch.nn.BatchNorm3d))
         # the reference: a network in train mode (batch statistics), but eval-mode hypotheses
         reference_net = _net("cvp").eval()
