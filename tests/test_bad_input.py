@@ -9,9 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mscvp_lit.data import BadSampleWarning, DataFormatError, DTUDataModule, MVSDataset
+from mscvp_lit.data import (
+    BadSampleWarning,
+    DataFormatError,
+    DTUDataModule,
+    DTUTestLayout,
+    DTUTrainLayout,
+    MVSDataset,
+)
 from mscvp_lit.data.io import read_pair_file, read_pfm, write_pair_file, write_pfm
-from mscvp_lit.data.layouts import DTUTestLayout, DTUTrainLayout
 from mscvp_lit.data.synthetic import SyntheticParams, generate
 
 PARAMS = SyntheticParams(num_scenes=1, num_views=5, num_lights=4, height=32, width=40, seed=11)
@@ -37,6 +43,7 @@ def build(root: Path, mode: str = "error", validate: str = "full", num_views: in
         on_bad_sample=mode,
         validate=validate,
         name="train",
+        config_prefix="data.train_",
     )
 
 

@@ -27,9 +27,9 @@ from mscvp_lit.colmap.scene import (
     view_selection_scores,
     write_scene,
 )
+from mscvp_lit.data import MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
 from mscvp_lit.data.io import DataFormatError, read_cam_file, read_image_size, read_pair_file, write_image
-from mscvp_lit.data.layouts import MVSNetFolderLayout
 from mscvp_lit.data.transforms import SizeFit
 
 HEIGHT, WIDTH = 48, 64

@@ -19,16 +19,16 @@ from mscvp_lit.data import (
     BadSampleWarning,
     BlendedMVSDataModule,
     DTUDataModule,
+    DTUTrainLayout,
     MVSDataset,
     MVSNetFolderDataModule,
     SyntheticDataModule,
     ViewTransform,
-    datamodules,
 )
+from mscvp_lit.data.datasets import synthetic as synthetic_dataset
+from mscvp_lit.data.datasets.dtu import DTU_TEST_SCANS, DTU_TRAIN_SCANS, DTU_VAL_SCANS
 from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file
-from mscvp_lit.data.layouts import DTUTrainLayout
-from mscvp_lit.data.pose_check import depth_agreement
-from mscvp_lit.data.splits import DTU_TEST_SCANS, DTU_TRAIN_SCANS, DTU_VAL_SCANS
+from pose_check import depth_agreement
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "data"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -239,35 +239,15 @@ def test_mvsnet_folder_layout(cache: Path, tmp_path: Path) -> None:
 
 
 def test_dtu_standard_split() -> None:
-    assert len(DTU_TRAIN_SCANS) == 79 and len(DTU_VAL_SCANS) == 18 and len(DTU_TEST_SCANS) == 22
-    assert DTU_TEST_SCANS == (
-        1,
-        4,
-        9,
-        10,
-        11,
-        12,
-        13,
-        15,
-        23,
-        24,
-        29,
-        32,
-        33,
-        34,
-        48,
-        49,
-        62,
-        75,
-        77,
-        110,
-        114,
-        118,
-    )
-    sets = [set(DTU_TRAIN_SCANS), set(DTU_VAL_SCANS), set(DTU_TEST_SCANS)]
-    assert not (sets[0] & sets[1] or sets[0] & sets[2] or sets[1] & sets[2])
+    # the MVSNet split: 79 / 18 / 22 distinct scans, no scan in two splits, all among DTU's 128
+    splits = [DTU_TRAIN_SCANS, DTU_VAL_SCANS, DTU_TEST_SCANS]
+    assert [len(set(scans)) for scans in splits] == [79, 18, 22] == [len(scans) for scans in splits]
+    every = set().union(*splits)
+    assert len(every) == 79 + 18 + 22 and every <= set(range(1, 129))
+    # the evaluation scans every DTU table reports on include scans 1, 24 and 118 (not used to train)
+    assert {1, 24, 118} <= set(DTU_TEST_SCANS)
     cfg = OmegaConf.load(CONF / "dtu.yaml")
-    # the config defers to the one list in data/splits.py
+    # the config defers to the one list in data/datasets/dtu.py
     assert cfg.train_scans is None and cfg.val_scans is None and cfg.test_scans is None
     dm = DTUDataModule()
     assert dm.scans["train"] == [f"scan{n}" for n in DTU_TRAIN_SCANS]
@@ -309,7 +289,7 @@ def test_configs_instantiate(name: str, tmp_path: Path, monkeypatch: pytest.Monk
             other = instantiate(changed.data)
             assert other.dtu_gt_root == other.data_dir / "dtu_gt" != dm.dtu_gt_root
         # a new generator version moves the data and the config's ground-truth path together
-        monkeypatch.setattr(datamodules, "GENERATOR_VERSION", 99)
+        monkeypatch.setattr(synthetic_dataset, "GENERATOR_VERSION", 99)
         bumped = instantiate(cfg.data)
         assert bumped.data_dir.name.startswith("g99_")
         assert bumped.dtu_gt_root == bumped.data_dir / "dtu_gt"

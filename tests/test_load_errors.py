@@ -15,9 +15,8 @@ from torch.utils.data import DataLoader
 
 from mscvp_lit.cli import user_message
 from mscvp_lit.config import ConfigError
-from mscvp_lit.data import BadSampleWarning, DataFormatError, MVSDataset
+from mscvp_lit.data import BadSampleWarning, DataFormatError, DTUTrainLayout, MVSDataset
 from mscvp_lit.data.io import read_image_size, read_pair_file, write_pfm
-from mscvp_lit.data.layouts import DTUTrainLayout
 from mscvp_lit.data.synthetic import SyntheticParams, generate
 from mscvp_lit.preflight import check_levels
 
@@ -36,7 +35,13 @@ def root(pristine: Path, tmp_path: Path) -> Path:
 
 def dataset(root: Path, mode: str = "error") -> MVSDataset:
     return MVSDataset(
-        DTUTrainLayout(root, (0,)), ["scan1"], 3, on_bad_sample=mode, validate="quick", name="X.train"
+        DTUTrainLayout(root, (0,)),
+        ["scan1"],
+        3,
+        on_bad_sample=mode,
+        validate="quick",
+        name="X.train",
+        config_prefix="data.train_",
     )
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from mscvp_lit.colmap.common_size import common_size, fit_views
 from mscvp_lit.colmap.scene import SparseView
+from mscvp_lit.data import BlendedMVSLayout, Layout, MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
 from mscvp_lit.data.io import (
     CameraFile,
@@ -21,7 +22,6 @@ from mscvp_lit.data.io import (
     write_image,
     write_pair_file,
 )
-from mscvp_lit.data.layouts import BlendedMVSLayout, Layout, MVSNetFolderLayout
 from mscvp_lit.data.transforms import SizeFit, ViewTransform
 
 

@@ -16,9 +16,9 @@ import pytest
 
 from helpers import REPO, SHARED, SUBPROCESS_TIMEOUT_S, cli_env, read_metrics, run_cli
 from mscvp_lit import reconstruct
+from mscvp_lit.data import MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
 from mscvp_lit.data.io import read_cam_file, read_image_size, read_pfm
-from mscvp_lit.data.layouts import MVSNetFolderLayout
 from test_colmap import similarity_align
 
 SCAN = SHARED / "data" / "hololens_mini" / "hololens000"

@@ -15,11 +15,11 @@ from scipy.io.matlab import _mio5 as scipy_mio5
 from scipy.spatial import cKDTree
 
 from mscvp_lit.data.io import read_cam_file, read_image, read_pair_file, read_pfm, read_scan_list
-from mscvp_lit.data.pose_check import depth_agreement
 from mscvp_lit.data.synthetic import SyntheticParams, ensure_generated, generate
 from mscvp_lit.data.synthetic.__main__ import main as cli_main
 from mscvp_lit.data.synthetic.render import camera_arc, pixel_rays
 from mscvp_lit.data.synthetic.scene import Sphere, cast_rays, random_scene
+from pose_check import depth_agreement
 
 SMALL = SyntheticParams(
     num_scenes=2, num_views=10, num_lights=4, height=64, width=80, seed=3, layouts=("dtu", "blendedmvs")

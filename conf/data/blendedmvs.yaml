@@ -3,7 +3,7 @@ defaults:
   - common/loader@_here_
   - _self_
 
-_target_: mscvp_lit.data.BlendedMVSDataModule
+_target_: mscvp_lit.data.datasets.blendedmvs.BlendedMVSDataModule
 root: null
 batch_size: 2
 crop_mode: center

@@ -5,7 +5,7 @@ defaults:
   - common/loader@_here_
   - _self_
 
-_target_: mscvp_lit.data.DTUDataModule
+_target_: mscvp_lit.data.datasets.dtu.DTUDataModule
 root: null
 train_root: null
 test_root: null

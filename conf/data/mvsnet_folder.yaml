@@ -6,7 +6,7 @@ defaults:
   - common/loader@_here_
   - _self_
 
-_target_: mscvp_lit.data.MVSNetFolderDataModule
+_target_: mscvp_lit.data.datasets.mvsnet_folder.MVSNetFolderDataModule
 root: null
 num_workers: 2
 persistent_workers: false

@@ -8,10 +8,10 @@ defaults:
   - common/loader@_here_
   - _self_
 
-_target_: mscvp_lit.data.SyntheticDataModule
+_target_: mscvp_lit.data.datasets.synthetic.SyntheticDataModule
 root: ${paths.cache_dir}/synthetic
 # the generated DTU point-cloud ground truth (SyntheticDataModule.data_dir / "dtu_gt"; the folder name
-# comes from mscvp_lit.data.synthetic_folder_name, so it follows the generator version)
+# comes from mscvp_lit.data.datasets.synthetic.synthetic_folder_name, so it follows the generator version)
 dtu_gt_root: ${.root}/${mscvp_synthetic_folder:${.num_train_scenes},${.num_val_scenes},${.num_test_scenes},${.num_views},${.num_lights},${.image_size[0]},${.image_size[1]},${.scene_seed},${.layout}}/dtu_gt
 num_workers: 0
 pin_memory: false

@@ -37,23 +37,8 @@ def validate_config(cfg: DictConfig) -> None:
         node = _get(cfg, group)
         if node is None or "_target_" not in node:
             problems.append(f"config group '{group}' is missing or has no _target_")
-    data = _get(cfg, "data")
-    # built-in synthetic scenes are generated on first use, so their root need not exist yet
-    generated = "synthetic" in str(_get(cfg, "data._target_")).lower()
-    if data is not None:
-        problems.extend(_data_root_problems(cfg, generated))
-    if data is not None and not generated:
-        # DTU may take its training and evaluation sets from separate roots
-        split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
-        roots = {k: v for k, v in split_roots.items() if v is not None} or {"root": _get(cfg, "data.root")}
-        for key, root in roots.items():
-            if root is None:
-                problems.append("data.root is not set: point it at the dataset, e.g. data.root=/path/to/dtu")
-            elif not Path(str(root)).expanduser().exists():
-                problems.append(f"data.{key}={root} does not exist")
-        gt_root = _get(cfg, "data.dtu_gt_root")
-        if gt_root is not None and not Path(str(gt_root)).expanduser().exists():
-            problems.append(f"data.dtu_gt_root={gt_root} does not exist")
+    if _get(cfg, "data") is not None:
+        problems.extend(_data_problems(cfg))
     lr = _get(cfg, "model.optimizer.lr")
     if lr is not None and not (isinstance(lr, (int, float)) and lr > 0):
         problems.append(f"model.optimizer.lr={lr} must be a positive number")
@@ -67,9 +52,6 @@ def validate_config(cfg: DictConfig) -> None:
             f"model.loss.level_weights={list(weights)} has {len(weights)} entries but model.net.num_levels={levels}: "
             "give one weight per trained level, coarsest first"
         )
-    batch_size = _get(cfg, "data.batch_size")
-    if batch_size is not None and (not isinstance(batch_size, int) or batch_size < 1):
-        problems.append(f"data.batch_size={batch_size} must be a positive integer")
     if not cfg.get("train") and not cfg.get("test"):
         problems.append("train=false and test=false: nothing to do")
     ckpt = cfg.get("ckpt_path")
@@ -90,28 +72,19 @@ def validate_config(cfg: DictConfig) -> None:
         raise ConfigError("invalid configuration: " + "; ".join(problems) + ".")
 
 
-def _data_root_problems(cfg: DictConfig, generated: bool) -> list[str]:
-    """A data root in another layout than ``data=`` names (or the user's data given without ``data=``)."""
-    from mscvp_lit.data.detect import OPTION_OF_TARGET, root_problem, synthetic_root_problem
-
-    root = _get(cfg, "data.root")
-    if generated:
-        cache = _get(cfg, "paths.cache_dir")
-        if root is None:
-            return []
-        problem = synthetic_root_problem(Path(str(root)), None if cache is None else Path(str(cache)))
-        return [problem] if problem else []
-    option = OPTION_OF_TARGET.get(str(_get(cfg, "data._target_")).rpartition(".")[2])
-    if option is None:
+def _data_problems(cfg: DictConfig) -> list[str]:
+    """What the ``data`` class finds wrong with its config node (``config_problems``: its roots, its
+    loader settings), asked before it is built; nothing for a class without that hook."""
+    try:
+        data_class = hydra.utils.get_class(str(_get(cfg, "data._target_")))
+    except Exception:  # an unknown _target_: building it names the problem
         return []
-    split_roots = {k: _get(cfg, f"data.{k}") for k in ("train_root", "test_root")}
-    roots = {k: v for k, v in split_roots.items() if v is not None} or {"root": root}
-    found = (
-        root_problem(option, f"data.{key}", Path(str(value)).expanduser())
-        for key, value in roots.items()
-        if value is not None
-    )
-    return [problem for problem in found if problem]
+    check = getattr(data_class, "config_problems", None)
+    if check is None:
+        return []
+    cache = _get(cfg, "paths.cache_dir")
+    problems: list[str] = check(cfg.data, None if cache is None else Path(str(cache)))
+    return problems
 
 
 def instantiate_node(cfg: DictConfig, key: str, **kwargs: Any) -> Any:

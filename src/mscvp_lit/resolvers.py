@@ -10,10 +10,10 @@ SYNTHETIC_FOLDER = "mscvp_synthetic_folder"
 
 
 def _synthetic_folder(*args: Any) -> str:
-    """``${mscvp_synthetic_folder:...}``: :func:`~mscvp_lit.data.datamodules.synthetic_folder_name` of
+    """``${mscvp_synthetic_folder:...}``: :func:`~mscvp_lit.data.datasets.synthetic.synthetic_folder_name` of
     the same arguments, so that config paths follow the generator version (imported on first use:
     the package import stays light)."""
-    from mscvp_lit.data.datamodules import synthetic_folder_name
+    from mscvp_lit.data.datasets.synthetic import synthetic_folder_name
 
     return synthetic_folder_name(*args)
 

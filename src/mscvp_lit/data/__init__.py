@@ -1,18 +1,23 @@
-"""Data: file formats, layouts, the generic MVS dataset, synthetic scenes and the DataModules.
+"""Data: file formats, the generic MVS dataset and its sample checks, synthetic scenes, and one module per
+dataset (:mod:`mscvp_lit.data.datasets`: layout, DataModule and splits).
 
-Batches follow :class:`mscvp_lit.types.MVSBatch` (see :mod:`mscvp_lit.data.datamodules`).
+Batches follow :class:`mscvp_lit.types.MVSBatch` (see :mod:`mscvp_lit.data.base`).
 """
 
-from .datamodules import (
+from .base import Layout, MVSDataModule
+from .dataset import MVSDataset
+from .datasets import (
     BlendedMVSDataModule,
+    BlendedMVSLayout,
     DTUDataModule,
-    MVSDataModule,
+    DTUTestLayout,
+    DTUTrainLayout,
     MVSNetFolderDataModule,
+    MVSNetFolderLayout,
     SyntheticDataModule,
 )
-from .dataset import BadSampleWarning, MVSDataset, Sample
 from .io import DataFormatError
-from .layouts import BlendedMVSLayout, DTUTestLayout, DTUTrainLayout, Layout, MVSNetFolderLayout
+from .samples import BadSampleWarning, Sample
 from .transforms import ViewTransform
 
 __all__ = [

@@ -11,14 +11,6 @@ from pathlib import Path
 
 MAX_CHILDREN = 500
 
-# the data= option of each DataModule class (conf/data/<option>.yaml)
-OPTION_OF_TARGET = {
-    "DTUDataModule": "dtu",
-    "BlendedMVSDataModule": "blendedmvs",
-    "MVSNetFolderDataModule": "mvsnet_folder",
-    "SyntheticDataModule": "synthetic",
-}
-
 LAYOUT_NAMES = {"dtu": "DTU", "blendedmvs": "BlendedMVS", "mvsnet_folder": "MVSNet scene folder"}
 
 EXPECTED = {

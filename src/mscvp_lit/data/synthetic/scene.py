@@ -43,10 +43,6 @@ class Scene:
     seed: int = 0
     texture_seeds: list[int] = field(default_factory=list)
 
-    @property
-    def num_surfaces(self) -> int:
-        return 2 + len(self.primitives)
-
 
 def matmul(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     """``rows @ matrix`` for many rows and a tiny matrix or vector, without BLAS threads (which are slow
