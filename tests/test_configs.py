@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import hydra
 import pytest
@@ -12,6 +13,7 @@ from hydra.core.global_hydra import GlobalHydra
 
 from helpers import compose_app
 from mscvp_lit.config import ConfigError, config_dir, instantiate_collection, validate_config
+from mscvp_lit.data import DTUDataModule, MVSDataModule
 
 CONF = config_dir()
 
@@ -119,6 +121,35 @@ def test_validator_collects_every_problem(tmp_path: Path) -> None:
         validate_config(cfg)
     message = str(info.value)
     assert "data.root" in message and "model.optimizer.lr=0" in message and "data.batch_size=0" in message
+
+
+def test_batch_sizes_are_checked_by_the_datamodule_and_the_validator_alike(tmp_path: Path) -> None:
+    line = "data.val_batch_size=0 must be a positive integer"
+    with pytest.raises(ValueError, match=line):
+        DTUDataModule(val_batch_size=0)
+    cfg = compose_app(["data=dtu", f"data.root={tmp_path}", "data.val_batch_size=0"], tmp_path)
+    with pytest.raises(ConfigError, match=line):
+        validate_config(cfg)
+
+
+class OwnData(MVSDataModule):
+    """A dataset the validator knows nothing about: it only asks the class."""
+
+    option = "own"
+
+    @classmethod
+    def root_problems(cls, node: Any, cache_dir: Path | None) -> list[str]:
+        return [f"own data at {node.get('root')} under {cache_dir}"]
+
+
+def test_validator_asks_the_data_class_for_its_problems(tmp_path: Path) -> None:
+    cfg = compose_app([f"data._target_={__name__}.OwnData", f"data.root={tmp_path}"], tmp_path)
+    with pytest.raises(ConfigError, match=f"own data at {tmp_path} under {cfg.paths.cache_dir}"):
+        validate_config(cfg)
+    # the built-in scenes need no existing root: only a root outside the cache is refused
+    validate_config(compose_app([], tmp_path))
+    with pytest.raises(ConfigError, match=r"is given without data="):
+        validate_config(compose_app([f"data.root={tmp_path}/elsewhere"], tmp_path))
 
 
 def test_validator_accepts_the_default_config(tmp_path: Path) -> None:

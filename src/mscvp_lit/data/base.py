@@ -95,6 +95,19 @@ def loader_problems(
     return [problem for problem in problems if problem]
 
 
+def folder_problem(key: str, value: str | Path | None) -> str | None:
+    """What is wrong with the data folder ``key=value`` (not set, missing, not a folder), or None.
+
+    The config pre-flight (:meth:`MVSDataModule.root_problems`) and the DataModule's setup both ask it.
+    """
+    if value is None:
+        return f"{key} is not set: point it at the dataset, e.g. {key}=/path/to/the/dataset"
+    path = Path(str(value)).expanduser()
+    if not path.exists():
+        return f"{key}={value} does not exist"
+    return None if path.is_dir() else f"{key}={value} is not a folder"
+
+
 def node_value(node: Mapping[str, Any], key: str) -> Any:
     """``node[key]``, or None where it is not set or cannot be resolved."""
     try:
@@ -208,20 +221,15 @@ class MVSDataModule(L.LightningDataModule):
         roots = {key: value for key, value in given.items() if value is not None} or {
             "root": node_value(node, "root")
         }
-        problems = []
-        for key, value in roots.items():
-            found = (
-                None
-                if value is None
-                else root_problem(cls.option or "", f"data.{key}", Path(str(value)).expanduser())
-            )
-            if found:
-                problems.append(found)
-        for key, value in roots.items():
-            if value is None:
-                problems.append("data.root is not set: point it at the dataset, e.g. data.root=/path/to/dtu")
-            elif not Path(str(value)).expanduser().exists():
-                problems.append(f"data.{key}={value} does not exist")
+        found = (
+            root_problem(cls.option or "", f"data.{key}", Path(str(value)).expanduser())
+            for key, value in roots.items()
+            if value is not None
+        )
+        problems = [problem for problem in found if problem]
+        problems += [
+            problem for key, value in roots.items() if (problem := folder_problem(f"data.{key}", value))
+        ]
         gt_root = node_value(node, "dtu_gt_root")
         if gt_root is not None and not Path(str(gt_root)).expanduser().exists():
             problems.append(f"data.dtu_gt_root={gt_root} does not exist")
@@ -233,16 +241,15 @@ class MVSDataModule(L.LightningDataModule):
         """(layout, scan names, depth policy) of ``split``."""
         raise NotImplementedError
 
-    def _require_root(self) -> Path:
-        if self.root is None:
-            raise ValueError(
-                f"{type(self).__name__}: data.root is not set (pass data.root=/path/to/the/dataset)"
-            )
-        if not self.root.is_dir():
-            raise FileNotFoundError(
-                f"{type(self).__name__}: data.root {self.root} does not exist or is not a folder"
-            )
-        return self.root
+    def _require_root(self, key: str = "root") -> Path:
+        """The data folder ``self.<key>`` (``root``, or a split's own root such as ``train_root``);
+        raises when it is not set or is not a folder (:func:`folder_problem`)."""
+        value = getattr(self, key)
+        problem = folder_problem(f"data.{key}", value)
+        if problem is not None:
+            error = ValueError if value is None else FileNotFoundError
+            raise error(f"{type(self).__name__}: {problem}")
+        return Path(value)
 
     # --------------------------------------------------------------------------------- lightning
 

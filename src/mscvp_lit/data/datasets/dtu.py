@@ -150,21 +150,17 @@ class DTUDataModule(MVSDataModule):
         }
         self.test_light = int(test_light)
 
-    def _folder(self, explicit: Path | None) -> Path:
-        if explicit is not None:
-            if not explicit.is_dir():
-                raise FileNotFoundError(
-                    f"{type(self).__name__}: {explicit} does not exist or is not a folder"
-                )
-            return explicit
-        return self._require_root()
+    def _root_of(self, split: str) -> Path:
+        """``test_root`` for the test split, ``train_root`` for the others; ``root`` where that is None."""
+        key = "test_root" if split == "test" else "train_root"
+        return self._require_root(key if getattr(self, key) is not None else "root")
 
     def _source(self, split: str) -> tuple[Layout, list[str], DepthPolicy]:
         if split == "test":
             return (
-                DTUTestLayout(self._folder(self.test_root), self.test_light),
+                DTUTestLayout(self._root_of("test"), self.test_light),
                 self.scans["test"],
                 "optional",
             )
-        layout = DTUTrainLayout(self._folder(self.train_root), tuple(int(x) for x in self.lights[split]))
+        layout = DTUTrainLayout(self._root_of("train"), tuple(int(x) for x in self.lights[split]))
         return layout, self.scans[split], "required"
