@@ -14,7 +14,8 @@ defaults:
   - trainer: default
   - logger: wandb
   - callbacks: default
-  # the schedule and fusion preset of the chosen data (conf/schedule/<data>.yaml), before any experiment
+  # what the chosen data changes in trainer/callbacks (conf/schedule/<data>.yaml, where it has one: the
+  # built-in scenes and DTU; the others run those groups as they are), before any experiment
   - optional schedule@_global_: ${data}
   - hydra: default
   - experiment: null
