@@ -27,8 +27,8 @@ from mscvp_lit.colmap.scene import (
     view_selection_scores,
     write_scene,
 )
+from mscvp_lit.data import MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
-from mscvp_lit.data.layouts import MVSNetFolderLayout
 from mscvp_lit.data.transforms import SizeFit
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.formats import read_cam_file, read_image_size, read_pair_file, write_image

@@ -11,8 +11,8 @@ import pytest
 
 from mscvp_lit.colmap.common_size import common_size, fit_views
 from mscvp_lit.colmap.scene import SparseView
+from mscvp_lit.data import BlendedMVSLayout, Layout, MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
-from mscvp_lit.data.layouts import BlendedMVSLayout, Layout, MVSNetFolderLayout
 from mscvp_lit.data.transforms import SizeFit, ViewTransform
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.formats import (
