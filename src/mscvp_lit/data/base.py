@@ -1,4 +1,5 @@
-"""What every dataset shares: the on-disk :class:`Layout` (file names) and the :class:`MVSDataModule`
+"""What every dataset shares: the on-disk :class:`Layout` (file names, :mod:`mscvp_lit.data.layout`) and
+the :class:`MVSDataModule`
 (splits, loaders, and the checks of its own settings and roots that the config pre-flight calls).
 
 A dataset is one module under :mod:`mscvp_lit.data.datasets`: its layout, its DataModule (subclass
@@ -23,7 +24,6 @@ BlendedMVS ``*_masked.jpg`` images are never picked up.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar
@@ -33,40 +33,12 @@ from torch.utils.data import DataLoader
 
 from .dataset import MVSDataset
 from .io import DTU_NUM_DEPTH_PLANES
+from .layout import Layout
 from .samples import DepthPolicy, OnBadSample, Validation
 from .transforms import ViewTransform
 
 SPLITS = ("train", "val", "test")
-
-
-class Layout(ABC):
-    """File names of one dataset layout. ``lights``: the lighting conditions a sample is made for
-    (``(None,)`` where the layout has no lights). A layout only names files;
-    :class:`~mscvp_lit.data.dataset.MVSDataset` reads and validates them."""
-
-    def __init__(self, root: str | Path, lights: tuple[int | None, ...] = (None,)) -> None:
-        self.root = Path(root)
-        self.lights = tuple(lights)
-
-    @abstractmethod
-    def scan_dir(self, scan: str) -> Path:
-        """The folder that must exist for ``scan``."""
-
-    @abstractmethod
-    def pair_file(self, scan: str) -> Path: ...
-
-    @abstractmethod
-    def camera_file(self, scan: str, view: int) -> Path: ...
-
-    @abstractmethod
-    def image_file(self, scan: str, view: int, light: int | None) -> Path: ...
-
-    @abstractmethod
-    def depth_file(self, scan: str, view: int) -> Path | None:
-        """The ground-truth depth of ``view``, or None where this layout / scan has none."""
-
-    def describe(self) -> str:
-        return f"{type(self).__name__}({self.root})"
+__all__ = ["SPLITS", "Layout", "MVSDataModule", "folder_problem", "loader_problems", "node_value"]
 
 
 def _positive_int_problem(key: str, value: Any) -> str | None:

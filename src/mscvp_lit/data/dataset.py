@@ -41,7 +41,7 @@ from .samples import (
 from .transforms import SizeFit, ViewTransform
 
 if TYPE_CHECKING:
-    from .base import Layout
+    from .layout import Layout
 
 
 class MVSDataset(Dataset):

@@ -44,7 +44,7 @@ from .io import (
 from .transforms import SizeFit, ViewTransform
 
 if TYPE_CHECKING:
-    from .base import Layout
+    from .layout import Layout
 
 log = logging.getLogger(__name__)
 
