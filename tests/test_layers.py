@@ -71,7 +71,7 @@ def test_bottom_layer_files_import_no_torch_or_config() -> None:
 
 def test_imported_modules_resolves_relative_imports() -> None:
     # the checker below must see `from .io import ...` inside data/ as mscvp_lit.data.io
-    assert "mscvp_lit.data.io" in imported_modules(PACKAGE / "data" / "datamodules.py")
+    assert "mscvp_lit.data.io" in imported_modules(PACKAGE / "data" / "base.py")
     assert "mscvp_lit.data.io" in imported_modules(PACKAGE / "data" / "synthetic" / "generate.py")
 
 

@@ -33,6 +33,8 @@ from mscvp_lit.colmap.reconstruct import MissingDependency
 from mscvp_lit.colmap.scene import SceneError, check_output_dir
 
 PACKAGED_CKPT = Path(__file__).resolve().parent / "weights" / "real_frames.ckpt"
+# beside it: how it was trained and how accurate it is on held-out real frames
+PACKAGED_CARD = PACKAGED_CKPT.with_suffix(".json")
 SCAN = "scene"
 NO_CHECKPOINT = (
     "no checkpoint: this installation ships no trained weights ({packaged} is absent). Pass one with "
@@ -68,6 +70,18 @@ class ViewProgress(L.Callback):
     def on_test_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         total = trainer.num_test_batches[0] if trainer.num_test_batches else 0
         self.progress.done(f"{total} depth maps, fused")
+
+
+def packaged_summary(card: Path) -> str:
+    """One line on the packaged weights from their card (``real_frames.json``)."""
+    info = json.loads(card.read_text())
+    held_out = info["held_out"]
+    return (
+        f"weights: {card.with_suffix('.ckpt').name}, {info['trained_on']}; on {held_out['frames']} held-out "
+        f"frames at {held_out['size']} its depth is off by {held_out['mae_mm']:.0f} mm on average (a constant "
+        f"depth per frame: {held_out['constant_depth_mae_mm']:.0f} mm; a plane sweep: "
+        f"{held_out['plane_sweep_mae_mm']:.0f} mm): {info['caveat']}"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -149,6 +163,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise SceneError(f"--ckpt {ckpt}: no such file")
             raise SceneError(NO_CHECKPOINT.format(packaged=PACKAGED_CKPT))
         check_output_dir(out, args.overwrite)
+        if not args.ckpt and PACKAGED_CARD.is_file():
+            print(packaged_summary(PACKAGED_CARD), file=sys.stderr)
         scene_args = colmap_parser().parse_args(
             ["--images", args.images, "--out", str(out / SCAN), "--overwrite", *shlex.split(args.colmap)]
         )
