@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+import wandb
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -92,6 +93,7 @@ def test_each_validation_pass_logs_previews_to_tensorboard(tmp_path: Path) -> No
 def test_previews_reach_an_offline_wandb_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("WANDB_MODE", "offline")
     monkeypatch.setenv("WANDB_SILENT", "true")
+    wandb.finish()  # a run an earlier test left open would be reused, with its own folder
     logger = WandbLogger(save_dir=str(tmp_path), offline=True, project="previews")
     csv = CSVLogger(tmp_path)  # loggers without images are left alone
     _one_pass(ValidationPreviews(num_views=2), _trainer([logger, csv], step=5))
