@@ -77,10 +77,11 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
     return Installed(wheel=wheel, python=python, venv=venv, cwd=cwd)
 
 
-def test_wheel_ships_conf_and_paper_tables_but_not_the_benchmarks(installed: Installed) -> None:
+def test_wheel_ships_conf_paper_tables_and_weights_but_not_the_benchmarks(installed: Installed) -> None:
     names = zipfile.ZipFile(installed.wheel).namelist()
     assert "mscvp_lit/conf/main.yaml" in names
     assert {f"mscvp_lit/tables/paper_tables/table{i}.csv" for i in range(1, 5)} <= set(names)
+    assert {"mscvp_lit/weights/real_frames.ckpt", "mscvp_lit/weights/real_frames.json"} <= set(names)
     assert not [n for n in names if n.startswith(("mscvp_lit/bench/", "bench/"))]
 
 

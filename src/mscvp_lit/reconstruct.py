@@ -6,8 +6,9 @@ into ``OUT/run``: a depth map per view and the fused ``OUT/run/points/scene.ply`
 on stderr; the last lines name the scene, the depth maps and the cloud. Anything after ``--`` is passed
 to the app as Hydra overrides (``-- model/net=mscvp_official`` for converted official weights).
 
-Without ``--ckpt`` the packaged checkpoint ``mscvp_lit/weights/real_frames.ckpt`` is used where the
-installation has one. Exit status 2 on bad input, without pycolmap or without a checkpoint.
+Without ``--ckpt`` the packaged checkpoint ``mscvp_lit/weights/real_frames.ckpt`` is used (its card,
+``real_frames.json``, says how it was trained and how accurate it is; one line of it is printed). Exit
+status 2 on bad input, without pycolmap or without a checkpoint.
 """
 
 from __future__ import annotations

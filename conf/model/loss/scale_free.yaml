@@ -1,5 +1,5 @@
 # A depth-scale-free loss (mscvp_lit.losses.ScaleFreeLoss), the default for data=blendedmvs and
-# data=mvsnet_folder (conf/schedule/<data>.yaml): regression in units of the sample's depth range and a
+# data=mvsnet_folder (conf/model/loss/default_<data>.yaml): regression in units of the sample's depth range and a
 # cross-entropy on every level against a Laplacian target `target_intervals` hypothesis intervals wide.
 # On real hand-held frames the paper's loss (regression in depth units, a focal term at the AUF level
 # only) collapses every stage's softmax onto a depth prior within ~30 steps (experiments/README.md,
