@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -229,61 +230,49 @@ class PyramidMVSNet(nn.Module):
             raise ValueError(f"batchnorm must be one of {BATCHNORM_MODES} or None, got {batchnorm!r}")
         if batchnorm == "running" and self.training:
             raise ValueError('batchnorm="running" needs the network in eval mode (net.eval())')
-        if batchnorm == "batch":
-            with batch_statistics(self):
-                return self._forward(images, intrinsics, extrinsics, depth_min, depth_max, num_levels, True)
-        return self._forward(images, intrinsics, extrinsics, depth_min, depth_max, num_levels, self.training)
-
-    def _forward(
-        self,
-        images: Tensor,
-        intrinsics: Tensor,
-        extrinsics: Tensor,
-        depth_min: Tensor,
-        depth_max: Tensor,
-        num_levels: int | None,
-        batch_stats: bool,
-    ) -> NetworkOutput:
-        """:meth:`forward` with the BatchNorm mode settled (``batch_stats``: input statistics)."""
-        self._check_inputs(images, intrinsics, extrinsics, depth_min)
-        num_levels = self.num_levels if num_levels is None else int(num_levels)
-        if num_levels < len(self.plan):
-            raise ValueError(f"num_levels={num_levels} is smaller than the plan's {len(self.plan)} levels")
-        if self.auf is not None and self.plan.auf_stage is not None and self.plan.auf_stage >= num_levels:
-            raise ValueError(
-                f"num_levels={num_levels} has no level for the AUF head (stage {self.plan.auf_stage})"
+        batch_stats = batchnorm == "batch" or self.training  # BatchNorm uses its input's statistics
+        with batch_statistics(self) if batchnorm == "batch" else contextlib.nullcontext():
+            self._check_inputs(images, intrinsics, extrinsics, depth_min)
+            num_levels = self.num_levels if num_levels is None else int(num_levels)
+            if num_levels < len(self.plan):
+                raise ValueError(
+                    f"num_levels={num_levels} is smaller than the plan's {len(self.plan)} levels"
+                )
+            if self.auf is not None and self.plan.auf_stage is not None and self.plan.auf_stage >= num_levels:
+                raise ValueError(
+                    f"num_levels={num_levels} has no level for the AUF head (stage {self.plan.auf_stage})"
+                )
+            batch, views, _, height, width = images.shape
+            sizes = pyramid_sizes(height, width, num_levels)[::-1]  # coarsest first, as the stages
+            # features of every level, finest first; each stage pops its own (the coarsest left)
+            features = [
+                f.view(batch, views, *f.shape[1:])
+                for f in self.extract_features(images.flatten(0, 1), num_levels)
+            ]
+            levels: list[LevelOutput] = []
+            for stage, size in enumerate(sizes):
+                k_level = level_intrinsics(intrinsics, height, size[0], self.level_intrinsics)
+                ctx = LevelContext(
+                    stage=stage,
+                    size=size,
+                    depth_min=depth_min,
+                    depth_max=depth_max,
+                    previous=levels[-1] if levels else None,
+                    ref_intrinsics=k_level[:, 0],
+                    ref_extrinsics=extrinsics[:, 0],
+                    src_intrinsics=k_level[:, 1:],
+                    src_extrinsics=extrinsics[:, 1:],
+                )
+                levels.append(self._stage(ctx, features.pop(), batch_stats))
+            finest = levels[-1]
+            seen = finest["seen"]
+            confidence = photometric_confidence(finest["prob"])
+            if self.unseen_pixels == "coarser":
+                confidence = torch.where(seen, confidence, 0.0)
+            unseen_fraction = 1.0 - seen.flatten(1).float().mean(1)
+            return NetworkOutput(
+                depth=finest["depth"], confidence=confidence, levels=levels, unseen_fraction=unseen_fraction
             )
-        batch, views, _, height, width = images.shape
-        sizes = pyramid_sizes(height, width, num_levels)[::-1]  # coarsest first, as the stages
-        # features of every level, finest first; each stage pops its own (the coarsest left)
-        features = [
-            f.view(batch, views, *f.shape[1:])
-            for f in self.extract_features(images.flatten(0, 1), num_levels)
-        ]
-        levels: list[LevelOutput] = []
-        for stage, size in enumerate(sizes):
-            k_level = level_intrinsics(intrinsics, height, size[0], self.level_intrinsics)
-            ctx = LevelContext(
-                stage=stage,
-                size=size,
-                depth_min=depth_min,
-                depth_max=depth_max,
-                previous=levels[-1] if levels else None,
-                ref_intrinsics=k_level[:, 0],
-                ref_extrinsics=extrinsics[:, 0],
-                src_intrinsics=k_level[:, 1:],
-                src_extrinsics=extrinsics[:, 1:],
-            )
-            levels.append(self._stage(ctx, features.pop(), batch_stats))
-        finest = levels[-1]
-        seen = finest["seen"]
-        confidence = photometric_confidence(finest["prob"])
-        if self.unseen_pixels == "coarser":
-            confidence = torch.where(seen, confidence, 0.0)
-        unseen_fraction = 1.0 - seen.flatten(1).float().mean(1)
-        return NetworkOutput(
-            depth=finest["depth"], confidence=confidence, levels=levels, unseen_fraction=unseen_fraction
-        )
 
 
 def unseen_depth(ctx: LevelContext) -> Tensor:
