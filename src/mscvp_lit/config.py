@@ -8,9 +8,9 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from mscvp_lit.errors import ConfigError
 
-class ConfigError(ValueError):
-    """A composed configuration that cannot run; the message is meant for the user."""
+__all__ = ["ConfigError", "config_dir", "instantiate_collection", "instantiate_node", "validate_config"]
 
 
 def config_dir() -> Path:

@@ -2,7 +2,9 @@
 
 :class:`DataFormatError`: a data file that is missing, unreadable or malformed (raised by
 :mod:`mscvp_lit.formats` and the datasets). :class:`CheckpointError`: a checkpoint that cannot be used as
-configured. No torch or configuration library is imported here.
+configured. :class:`ConfigError`: a composed configuration that cannot run. :class:`NonFiniteLossError`:
+a training loss or gradient that is NaN or infinite. No torch or configuration library is imported here.
+(Errors of one tool stay with it: ``SceneError`` in :mod:`mscvp_lit.colmap`, the table collector's.)
 """
 
 from __future__ import annotations
@@ -59,3 +61,11 @@ class CheckpointError(ValueError):
 
 
 __all__ = ["DEFAULT_DATA_HINT", "CheckpointError", "DataFormatError"]
+
+
+class ConfigError(ValueError):
+    """A composed configuration that cannot run; the message is meant for the user."""
+
+
+class NonFiniteLossError(RuntimeError):
+    """Raised when a training loss or gradient is NaN or infinite."""

@@ -27,13 +27,10 @@ from mscvp_lit.diagnose.stages import (
     collapsed_stages,
     stage_statistics,
 )
+from mscvp_lit.errors import NonFiniteLossError
 from mscvp_lit.models.batch_forward import concatenate_outputs, forward_batch, split_batch
 from mscvp_lit.models.components.unet import BATCHNORM_MODES
 from mscvp_lit.types import MVSBatch, NetworkOutput, TestStepOutput
-
-
-class NonFiniteLossError(RuntimeError):
-    """Raised when a training loss or gradient is NaN or infinite."""
 
 
 def describe_batch(batch: MVSBatch) -> str:
