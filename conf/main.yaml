@@ -18,6 +18,9 @@ defaults:
   # built-in scenes and DTU; the others run those groups as they are), before any experiment
   - optional schedule@_global_: ${data}
   - hydra: default
+  # the paper's level reading (protocol/levels=released | resolution_labels): none by default; the DTU and
+  # BlendedMVS experiments select released, and protocol/levels=... on the command line picks another
+  - protocol/levels: null
   - experiment: null
   - table: null
   - debug: null

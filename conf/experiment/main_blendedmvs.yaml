@@ -9,7 +9,7 @@
 # `train=false ckpt_path=<run>/checkpoints/last.ckpt data.root=<high-res set> model.test_num_levels=6`.
 # Depth ranges come from each view's camera file. Loss weights as protocol/dtu.yaml.
 defaults:
-  - /protocol/levels: released
+  - override /protocol/levels: released
   - override /data: blendedmvs
   # the paper's loss, as the paper trains (data=blendedmvs alone defaults to model/loss=scale_free)
   - override /model/loss: paper

@@ -15,7 +15,7 @@
 # Fusion: fusibile's rule (probability 0.8, disparity threshold 0.13, 3 consistent views), as the
 #   released fusion scripts run Gipuma's fusibile.
 defaults:
-  - /protocol/levels: released
+  - override /protocol/levels: released
   - override /data: dtu
   - override /trainer: default
   - override /callbacks: default
