@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import hydra
 import pytest
 import torch
 
-from helpers import REPO, SHARED, SUBPROCESS_TIMEOUT_S, cli_env, compose_app, read_metrics, run_cli
+from helpers import SHARED, compose_app, read_metrics, run_cli
 from mscvp_lit import reconstruct
 
 CARD = json.loads(reconstruct.PACKAGED_CARD.read_text())
@@ -40,15 +38,7 @@ def test_reconstruct_names_the_weights_and_their_accuracy() -> None:
 def test_the_app_tests_a_scene_with_the_packaged_weights(tmp_path: Path) -> None:
     """``data=mvsnet_folder train=false ckpt_path=<packaged>``, as reconstruct runs it, on a generated scene."""
     synthetic = tmp_path / "synthetic"
-    generated = subprocess.run(
-        [sys.executable, "-m", "mscvp_lit.data.synthetic", "--out", str(synthetic), "--scenes", "1"],
-        cwd=REPO,
-        env=cli_env(),
-        capture_output=True,
-        text=True,
-        timeout=SUBPROCESS_TIMEOUT_S,
-        check=False,
-    )
+    generated = run_cli("--out", str(synthetic), "--scenes", "1", module="mscvp_lit.data.synthetic")
     assert generated.returncode == 0, generated.stderr
     source, scene = synthetic / "dtu_test", tmp_path / "scene"
     (scene / "images").mkdir(parents=True)
@@ -77,49 +67,29 @@ def test_the_card_accuracy_is_measured(tmp_path: Path) -> None:
     if not HOLOLENS.is_dir():
         pytest.skip(f"needs {HOLOLENS}")
     split = tmp_path / "holo_split"
-    made = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "mscvp_lit.data.holdout",
-            str(HOLOLENS),
-            str(split),
-            "--scan",
-            "hololens000",
-            "--val-first",
-            "60",
-            "--gap",
-            "4",
-        ],
-        cwd=REPO,
-        env=cli_env(),
-        capture_output=True,
-        text=True,
-        timeout=SUBPROCESS_TIMEOUT_S,
-        check=False,
+    made = run_cli(
+        str(HOLOLENS),
+        str(split),
+        "--scan",
+        "hololens000",
+        "--val-first",
+        "60",
+        "--gap",
+        "4",
+        module="mscvp_lit.data.holdout",
     )
     assert made.returncode == 0, made.stderr
     report = tmp_path / "ablation.json"
-    measured = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "mscvp_lit.diagnose",
-            "sources",
-            "--ckpt",
-            str(reconstruct.PACKAGED_CKPT),
-            "--json",
-            str(report),
-            "data=blendedmvs",
-            f"data.root={split}",
-            "data.train_resize=[128,192]",
-        ],
-        cwd=REPO,
-        env=cli_env(),
-        capture_output=True,
-        text=True,
-        timeout=SUBPROCESS_TIMEOUT_S,
-        check=False,
+    measured = run_cli(
+        "sources",
+        "--ckpt",
+        str(reconstruct.PACKAGED_CKPT),
+        "--json",
+        str(report),
+        "data=blendedmvs",
+        f"data.root={split}",
+        "data.train_resize=[128,192]",
+        module="mscvp_lit.diagnose",
     )
     assert measured.returncode == 0, measured.stderr[-3000:]
     rows = {mode: values["mae"] for mode, values in json.loads(report.read_text())["modes"].items()}
