@@ -52,23 +52,28 @@ def _shell_words(rest: str, variables: dict[str, str]) -> list[str]:
     return words
 
 
-def documented_commands() -> list[tuple[str, list[str]]]:
-    """``(the command as written, its overrides)``: sweeps reduced to their first job."""
-    commands = []
+def app_lines() -> Iterator[tuple[str, str, dict[str, str]]]:
+    """``(where, what follows python -m mscvp_lit, the document's shell variables)`` of every app
+    command line of the documents; placeholders to fill in (``<row>``, ``<run dir>``) left out."""
     for doc in DOCS:
         text = doc.read_text()
         variables = _variables(text)
         for line in _code_lines(text):
             match = APP.search(line)
-            if match is None or "<" in line:  # a placeholder to fill in (<row>, <run dir>)
-                continue
-            rest = line[match.end() :]
-            if APP.search(rest):
-                continue
-            words = _shell_words(rest, variables)
-            args = [a for a in words if a not in FLAGS and not a.startswith("glob(")]
-            overrides = [_first_job(a) for a in args if "=" in a]
-            commands.append((f"{doc.relative_to(REPO)}: {line}", overrides))
+            if match is not None and "<" not in line:
+                yield f"{doc.relative_to(REPO)}: {line.strip()}", line[match.end() :], variables
+
+
+def documented_commands() -> list[tuple[str, list[str]]]:
+    """``(the command as written, its overrides)``: sweeps reduced to their first job."""
+    commands = []
+    for where, rest, variables in app_lines():
+        if APP.search(rest):
+            continue
+        words = _shell_words(rest, variables)
+        args = [a for a in words if a not in FLAGS and not a.startswith("glob(")]
+        overrides = [_first_job(a) for a in args if "=" in a]
+        commands.append((where, overrides))
     return commands
 
 

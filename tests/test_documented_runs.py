@@ -34,7 +34,7 @@ from pathlib import Path
 import pytest
 
 from helpers import REPO, cli_env
-from test_documented_commands import APP, DOCS, _code_lines, _shell_words, _variables
+from test_documented_commands import _shell_words, app_lines
 
 pytestmark = pytest.mark.slow
 
@@ -55,17 +55,10 @@ class Documented:
 
 def documented_lines() -> list[Documented]:
     commands = []
-    for doc in DOCS:
-        text = doc.read_text()
-        variables = _variables(text)
-        for line in _code_lines(text):
-            match = APP.search(line)
-            if match is None or "<" in line:  # a placeholder to fill in
-                continue
-            first, *rest = line[match.end() :].split("&&")
-            chained = [shlex_words(part) for part in rest]
-            words = [w for w in _shell_words(first, variables) if w != "..."]
-            commands.append(Documented(f"{doc.relative_to(REPO)}: {line.strip()}", words, chained))
+    for where, rest, variables in app_lines():
+        first, *chained = rest.split("&&")
+        words = [w for w in _shell_words(first, variables) if w != "..."]
+        commands.append(Documented(where, words, [shlex_words(part) for part in chained]))
     return commands
 
 
