@@ -64,3 +64,15 @@ def compose_app(overrides: list[str], output_dir: Path) -> DictConfig:
         cfg.hydra.job.num = 0
     HydraConfig.instance().set_config(cfg)
     return cfg
+
+
+# the README's hold-out split of hololens_mini: the last 15 frames held out, 4 frames apart
+HOLOLENS_SPLIT_ARGS = ("--scan", "hololens000", "--val-first", "60", "--gap", "4")
+
+
+def make_hololens_split(hololens_mini: Path, out: Path) -> Path:
+    """Write the README's hold-out split of ``hololens_mini`` (56 training, 15 validation frames) to ``out``."""
+    from mscvp_lit.data.holdout import main as holdout_main
+
+    holdout_main([str(hololens_mini), str(out), *HOLOLENS_SPLIT_ARGS])
+    return out

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env
+from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env, run_cli
 from mscvp_lit.export import ScanFusion
 from mscvp_lit.fusion import FUSION_PRESETS, FusibileSettings, FusionThresholds, fuse, fusion_preset
 from mscvp_lit.fusion.presets import setting_flags, setting_names
@@ -84,15 +84,8 @@ def test_every_keyword_reaches_the_settings() -> None:
 
 
 def test_cli_options_come_from_the_settings() -> None:
-    completed = subprocess.run(
-        [sys.executable, "-m", "mscvp_lit.export", "--help"],
-        cwd=REPO,
-        env=cli_env(),
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=SUBPROCESS_TIMEOUT_S,
-    )
+    completed = run_cli("--help", module="mscvp_lit.export")
+    assert completed.returncode == 0, completed.stderr
     options = re.findall(r"--([a-z-]+) [A-Z_]+\n\s+(.+)", completed.stdout)
     flags = setting_flags()
     assert list(flags) == [

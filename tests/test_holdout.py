@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from helpers import make_hololens_split
 from mscvp_lit.data import BlendedMVSDataModule
-from mscvp_lit.data.holdout import main, split_views, write_holdout_split
+from mscvp_lit.data.holdout import split_views, write_holdout_split
 from mscvp_lit.formats import read_pair_file, read_scan_list, write_pair_file
 
 
@@ -68,18 +69,7 @@ def test_views_with_too_few_sources_are_sources_only(tmp_path: Path) -> None:
 def test_hololens_holdout_datamodule(
     shared_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    main(
-        [
-            str(shared_dir / "data" / "hololens_mini"),
-            str(tmp_path),
-            "--scan",
-            "hololens000",
-            "--val-first",
-            "60",
-            "--gap",
-            "4",
-        ]
-    )
+    make_hololens_split(shared_dir / "data" / "hololens_mini", tmp_path)
     assert "56 training views 0..55, 15 validation views 60..74" in capsys.readouterr().out
     data = BlendedMVSDataModule(
         root=tmp_path, train_resize=[128, 192], val_resize=[128, 192], validate="quick"

@@ -12,7 +12,7 @@ import hydra
 import pytest
 import torch
 
-from helpers import SHARED, compose_app, read_metrics, run_cli
+from helpers import SHARED, compose_app, make_hololens_split, read_metrics, run_cli
 from mscvp_lit import reconstruct
 
 CARD = json.loads(reconstruct.PACKAGED_CARD.read_text())
@@ -67,18 +67,7 @@ def test_the_card_accuracy_is_measured(tmp_path: Path) -> None:
     if not HOLOLENS.is_dir():
         pytest.skip(f"needs {HOLOLENS}")
     split = tmp_path / "holo_split"
-    made = run_cli(
-        str(HOLOLENS),
-        str(split),
-        "--scan",
-        "hololens000",
-        "--val-first",
-        "60",
-        "--gap",
-        "4",
-        module="mscvp_lit.data.holdout",
-    )
-    assert made.returncode == 0, made.stderr
+    make_hololens_split(HOLOLENS, split)
     report = tmp_path / "ablation.json"
     measured = run_cli(
         "sources",

@@ -10,8 +10,7 @@ from typing import Any
 
 import pytest
 
-from helpers import SUBPROCESS_TIMEOUT_S, read_metrics, run_cli
-from mscvp_lit.data.holdout import main as holdout_main
+from helpers import SUBPROCESS_TIMEOUT_S, make_hololens_split, read_metrics, run_cli
 
 STEPS = 150
 
@@ -39,18 +38,7 @@ def _train(root: Path, run_dir: Path, *overrides: str) -> dict[str, Any]:
 @pytest.mark.slow
 def test_scale_free_keeps_every_stage_wide_and_beats_the_paper_loss(shared_dir: Path, tmp_path: Path) -> None:
     root = tmp_path / "split"
-    holdout_main(
-        [
-            str(shared_dir / "data" / "hololens_mini"),
-            str(root),
-            "--scan",
-            "hololens000",
-            "--val-first",
-            "60",
-            "--gap",
-            "4",
-        ]
-    )
+    make_hololens_split(shared_dir / "data" / "hololens_mini", root)
     scale_free = _train(root, tmp_path / "scale_free")  # the data's default loss
     paper = _train(root, tmp_path / "paper", "model/loss=paper")
     stages = range(3)
