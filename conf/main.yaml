@@ -49,3 +49,7 @@ sweep:
 # layout of the built-in scenes (dtu | blendedmvs) when they stand in for an experiment's data
 # (debug=smoke): BlendedMVS experiments set blendedmvs, so that its loader runs
 synthetic_layout: dtu
+# DHS3's hypothesis spacing in source-view pixels (conf/model/net/strategy/dhs3.yaml): 1, as CVP-MVSNet and
+# the paper, on DTU and the built-in scenes; data=blendedmvs and data=mvsnet_folder set 0.5 in their
+# schedule (conf/schedule/<data>.yaml says why). The *_official networks keep 1 whatever the data
+epipolar_pixel_interval: 1.0

@@ -89,6 +89,37 @@ def test_each_data_option_has_a_default_loss(tmp_path: Path, data: str, loss: st
     assert picked.model.loss._target_ == "mscvp_lit.losses.CVPLoss"
 
 
+def _dhs3_spacings(module: Any) -> list[float]:
+    """The pixel interval of every DHS3 level of an instantiated module's plan."""
+    from mscvp_lit.models.components.hypotheses import EpipolarHypotheses
+
+    strategies = [level.strategy for level in module.net.plan.levels]
+    return [s.pixel_interval for s in strategies if isinstance(s, EpipolarHypotheses)]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "spacing"),
+    [
+        (["data=dtu"], 1.0),
+        (["data=synthetic"], 1.0),
+        (["data=blendedmvs"], 0.5),
+        (["data=mvsnet_folder"], 0.5),
+        (["data=mvsnet_folder", "model/net=cvp"], 0.5),
+        # the paper's BlendedMVS row and the faithful networks keep the released one pixel
+        (["experiment=main_blendedmvs"], 1.0),
+        (["data=blendedmvs", "model/net=mscvp_official"], 1.0),
+        (["data=mvsnet_folder", "model/net=cvp_official"], 1.0),
+        # the command line still sets it
+        (["data=blendedmvs", "epipolar_pixel_interval=1.0"], 1.0),
+        (["data=dtu", "epipolar_pixel_interval=0.25"], 0.25),
+    ],
+)
+def test_each_data_option_sets_the_dhs3_spacing(tmp_path: Path, overrides: list[str], spacing: float) -> None:
+    cfg = compose_app([*overrides, f"data.root={tmp_path}"], tmp_path)
+    spacings = _dhs3_spacings(hydra.utils.instantiate(cfg.model))
+    assert spacings and set(spacings) == {spacing}, spacings
+
+
 def test_every_data_option_has_a_default_loss_file() -> None:
     assert {f"default_{d}" for d in _options("data")} <= set(_options("model/loss"))
 

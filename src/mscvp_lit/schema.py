@@ -41,6 +41,7 @@ class AppConfig:
     overwrite: bool = False
     sweep: SweepConfig = field(default_factory=SweepConfig)
     synthetic_layout: str = "dtu"
+    epipolar_pixel_interval: float = 1.0
     experiment_name: Optional[str] = None  # noqa: UP045
     tags: list[str] = field(default_factory=list)
     data: Any = None

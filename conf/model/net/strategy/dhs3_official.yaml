@@ -5,3 +5,5 @@ defaults:
 
 train_interval: 6.8085
 solver: official
+# the released one-pixel spacing, whatever the data's epipolar_pixel_interval
+pixel_interval: 1.0
