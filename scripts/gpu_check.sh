@@ -14,22 +14,7 @@ export WANDB_MODE="${WANDB_MODE:-offline}"
 OUT_DIR="outputs/gpu_check"
 mkdir -p bench "$OUT_DIR"
 
-failed=()
-step() {
-    # step SECONDS NAME COMMAND...
-    local limit="$1" name="$2"
-    shift 2
-    echo "=== ${name} (limit ${limit} s): $*"
-    local start=$SECONDS
-    timeout --signal=TERM --kill-after=15 "$limit" "$@"
-    local rc=$?
-    if [ "$rc" -eq 0 ]; then
-        echo "=== ${name}: ok in $((SECONDS - start)) s"
-    else
-        [ "$rc" -eq 124 ] && echo "=== ${name}: TIMED OUT after ${limit} s" || echo "=== ${name}: FAILED (exit ${rc})"
-        failed+=("$name")
-    fi
-}
+source scripts/steps.sh
 
 if ! "$PY" -c "import sys, torch; sys.exit(0 if torch.cuda.is_available() else 1)"; then
     echo "no CUDA device visible to torch ($("$PY" -c 'import torch; print(torch.__version__)'))" >&2

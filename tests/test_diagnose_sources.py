@@ -168,3 +168,38 @@ def test_the_trained_main_job_uses_its_sources_and_an_untrained_network_does_not
     assert after["uses_sources"], after
     assert not before["uses_sources"], before
     assert after["modes"]["true"]["mae"] < before["modes"]["true"]["mae"]
+
+
+def test_the_command_names_a_device_it_cannot_use() -> None:
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a CUDA device")
+    result = run_cli(
+        "sources", "--untrained", "--device", "cuda", module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S
+    )
+    assert result.returncode == 2 and "--device cuda" in result.stderr and "no CUDA device" in result.stderr
+
+
+@pytest.mark.gpu
+def test_the_ablation_on_cuda_matches_the_cpu(tmp_path: Path) -> None:
+    """``--device cuda`` evaluates the same network on the same samples: the same MAEs to float precision."""
+    results = {}
+    for device in ("cpu", "cuda"):
+        out = tmp_path / f"{device}.json"
+        done = run_cli(
+            "sources",
+            "--untrained",
+            "--max-samples",
+            "2",
+            "--device",
+            device,
+            "--json",
+            str(out),
+            module="mscvp_lit.diagnose",
+            timeout=SUBPROCESS_TIMEOUT_S,
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        results[device] = json.loads(out.read_text())
+    for mode in MODES:
+        cpu, cuda = results["cpu"]["modes"][mode]["mae"], results["cuda"]["modes"][mode]["mae"]
+        # TF32 convolutions (torch's CUDA default) round to ~1e-3 per op; a batch moved wrongly is off by far more
+        assert cuda == pytest.approx(cpu, rel=1e-2), mode

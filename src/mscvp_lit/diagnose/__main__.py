@@ -12,18 +12,21 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
 import yaml
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
+from lightning.fabric.utilities.apply_func import move_data_to_device
 from omegaconf import DictConfig
 
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
 from mscvp_lit.checkpoints import CheckpointError, load_initial_weights, read_checkpoint
 from mscvp_lit.config import ConfigError, config_dir, instantiate_node
 from mscvp_lit.diagnose.sources import format_table, run_ablation
+from mscvp_lit.types import MVSBatch, NetworkOutput
 
 SPLITS = ("val", "test")
 
@@ -47,8 +50,22 @@ def compose_config(overrides: list[str]) -> DictConfig:
         return compose("main", overrides=overrides)
 
 
+def evaluate_on(module: torch.nn.Module, device: torch.device) -> Callable[[MVSBatch], NetworkOutput]:
+    """``module.evaluate`` run on ``device``: the batch moves there, the output comes back to the CPU."""
+    module.to(device)
+
+    def evaluate(batch: MVSBatch) -> NetworkOutput:
+        output = module.evaluate(move_data_to_device(batch, device))  # type: ignore[operator]
+        return move_data_to_device(output, torch.device("cpu"))
+
+    return evaluate
+
+
 def sources_command(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
+    device = torch.device(args.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"--device {args.device}: torch sees no CUDA device")
     ckpt = Path(args.ckpt) if args.ckpt else None
     if ckpt is None and not args.untrained:
         raise ConfigError("give --ckpt RUN/checkpoints/last.ckpt (or --untrained for a fresh network)")
@@ -66,7 +83,7 @@ def sources_command(args: argparse.Namespace) -> int:
     dataset = getattr(data, f"{args.split}_dataset")
     if dataset is None or len(dataset) == 0:
         raise ConfigError(f"the {args.split} split of data={cfg.data._target_} is empty")
-    result = run_ablation(module.evaluate, dataset, args.max_samples)
+    result = run_ablation(evaluate_on(module, device), dataset, args.max_samples)
     print(f"source-view ablation, {args.split} split, {ckpt or 'untrained network'}")
     print(format_table(result, unit=str(cfg.model.get("unit", ""))))
     if args.json:
@@ -91,6 +108,7 @@ def parser() -> argparse.ArgumentParser:
     top.add_argument("--max-samples", type=int, default=None, help="only the first N samples")
     top.add_argument("--json", help="also write the result to this JSON file")
     top.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    top.add_argument("--device", default="cpu", help="where the network runs: cpu, cuda, cuda:1, ...")
     top.add_argument(
         "--ignore-run-overrides",
         action="store_true",
