@@ -3,7 +3,8 @@
 #   1. the hold-out split of hololens_mini (views 60-74 held out, 56-59 left out; experiments/README.md,
 #      "Learning on real hand-held frames"),
 #   2. the pretraining of the real-frame recipe: the built-in scenes with model/loss=scale_free,
-#   3. two fine-tunings side by side on the device, STEPS steps at SIZE with a checkpoint every EVERY
+#   3. two fine-tunings side by side on the device (data=blendedmvs: its schedule, conf/schedule/blendedmvs.yaml),
+#      STEPS steps at SIZE with a checkpoint every EVERY
 #      steps: the real-frame recipe (model/loss=scale_free from the weights of 2) and the paper's loss
 #      from scratch (model/loss=paper),
 #   4. the source-view ablation of every checkpoint, all at once (python -m mscvp_lit.diagnose sources
@@ -62,7 +63,7 @@ split="$OUT/split"
 step 30 "hold-out split" "$PY" -m mscvp_lit.data.holdout "$DATA" "$split" --scan hololens000 --val-first 60 --gap 4
 
 # the real-frame recipe's pretraining (experiments/README.md: the built-in scenes, 300 steps)
-step 120 "pretraining" "$PY" -m mscvp_lit "${trainer[@]}" model/loss=scale_free model.loss.target_intervals=1 \
+step 120 "pretraining" "$PY" -m mscvp_lit "${trainer[@]}" model/loss=scale_free \
     "+trainer.max_steps=$PRETRAIN_STEPS" logger=csv test=false "seed=$SEED" "hydra.run.dir=$OUT/pretrain"
 
 finetune() {
