@@ -3,10 +3,9 @@
 #   1. the hold-out split of hololens_mini (views 60-74 held out, 56-59 left out; experiments/README.md,
 #      "Learning on real hand-held frames"),
 #   2. the pretraining of the real-frame recipe: the built-in scenes with model/loss=scale_free,
-#   3. two fine-tunings side by side on the device (data=blendedmvs: its schedule, conf/schedule/blendedmvs.yaml),
-#      STEPS steps at SIZE with a checkpoint every EVERY
-#      steps: the real-frame recipe (model/loss=scale_free from the weights of 2) and the paper's loss
-#      from scratch (model/loss=paper),
+#   3. two fine-tunings side by side on the device, STEPS steps at SIZE with a checkpoint every EVERY
+#      steps, both with data=blendedmvs's schedule (conf/schedule/blendedmvs.yaml): the real-frame recipe
+#      (its default loss, model/loss=scale_free, from the weights of 2) and the paper's loss from scratch,
 #   4. the source-view ablation of every checkpoint, all at once (python -m mscvp_lit.diagnose sources
 #      --device cuda),
 #   5. their table (scripts/ablation_table.py) in $OUT/table.md.
