@@ -1,5 +1,5 @@
 """mscvp_lit.models.schedulers.WarmupMultiStepLR: the warm-up's factors, MultiStepLR after it, and the
-data options that train with it."""
+override that selects it."""
 
 from __future__ import annotations
 
@@ -57,23 +57,21 @@ def test_bad_warm_up_values_are_refused(key: str, value: float) -> None:
         WarmupMultiStepLR(optimizer, MILESTONES, **{key: value})  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize(
-    ("data", "warm_up"),
-    [("blendedmvs", True), ("mvsnet_folder", True), ("dtu", False), ("synthetic", False)],
-)
-def test_the_real_data_options_warm_up(tmp_path: Path, data: str, warm_up: bool) -> None:
+@pytest.mark.parametrize("data", ["blendedmvs", "mvsnet_folder", "dtu", "synthetic"])
+def test_no_data_option_warms_up_unless_asked(tmp_path: Path, data: str) -> None:
+    """The paper's schedule by default; the warm-up of experiments/README.md by its documented override."""
     cfg = compose_app([f"data={data}", f"data.root={tmp_path}"], tmp_path)
-    module = hydra.utils.instantiate(cfg.model)
-    scheduler = module.configure_optimizers()["lr_scheduler"]["scheduler"]
-    assert isinstance(scheduler, WarmupMultiStepLR) == warm_up, type(scheduler)
-    # the paper's milestones either way
-    assert list(scheduler.milestones) == MILESTONES
-
-
-def test_the_paper_blendedmvs_row_does_not_warm_up(tmp_path: Path) -> None:
-    cfg = compose_app(["experiment=main_blendedmvs", f"data.root={tmp_path}"], tmp_path)
     scheduler = hydra.utils.instantiate(cfg.model).configure_optimizers()["lr_scheduler"]["scheduler"]
-    paper = _rates(lambda o: MultiStepLR(o, MILESTONES, gamma=0.5))
-    assert _rates(
-        lambda o: type(scheduler)(o, scheduler.milestones, scheduler.gamma, scheduler.warmup_epochs)
-    ) == (pytest.approx(paper))
+    assert type(scheduler) is MultiStepLR
+    warm = compose_app(
+        [
+            f"data={data}",
+            f"data.root={tmp_path}",
+            "model.scheduler._target_=mscvp_lit.models.schedulers.WarmupMultiStepLR",
+            "+model.scheduler.warmup_epochs=3",
+        ],
+        tmp_path,
+    )
+    scheduler = hydra.utils.instantiate(warm.model).configure_optimizers()["lr_scheduler"]["scheduler"]
+    assert isinstance(scheduler, WarmupMultiStepLR) and scheduler.milestones == MILESTONES
+    assert scheduler.factor(0) == pytest.approx(0.1) and scheduler.factor(3) == 1.0

@@ -23,10 +23,6 @@ data:
   batch_size: 8
 # the paper's DHS3 spacing (data=blendedmvs alone samples 0.5 pixel apart, conf/schedule/blendedmvs.yaml)
 epipolar_pixel_interval: 1.0
-# and its learning-rate schedule: no warm-up (the data's schedule adds one; 0 epochs of it is MultiStepLR)
-model:
-  scheduler:
-    warmup_epochs: 0
 # debug=smoke stands in synthetic scenes written in the BlendedMVS layout, so that its loader runs
 synthetic_layout: blendedmvs
 
