@@ -1,0 +1,10 @@
+# @package _global_
+# A run on data=blendedmvs (and real hand-held frames in its layout): DHS3 samples its 8 hypotheses half a
+# source pixel apart instead of one. On short-baseline frames at training resolution one pixel is a wide
+# step in depth (about 300 mm at 128x192 on the HoloLens frames, against ~100 mm between the middle
+# level's hypotheses), so the finest level's band is wider than the middle level's spacing and an
+# unsharpened softmax there adds error instead of removing it: the same trained weights give 299
+# mm half a pixel apart against 371 one pixel apart on held-out frames (experiments/README.md, "Learning on real
+# hand-held frames", "The finest level's spacing"). Selected by main.yaml from the data choice; the
+# paper's BlendedMVS row (experiment=main_blendedmvs) keeps one pixel.
+epipolar_pixel_interval: 0.5
