@@ -174,7 +174,12 @@ def test_the_command_names_a_device_it_cannot_use() -> None:
     if torch.cuda.is_available():
         pytest.skip("this machine has a CUDA device")
     result = run_cli(
-        "sources", "--untrained", "--device", "cuda", module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S
+        "sources",
+        "--untrained",
+        "--device",
+        "cuda",
+        module="mscvp_lit.diagnose",
+        timeout=SUBPROCESS_TIMEOUT_S,
     )
     assert result.returncode == 2 and "--device cuda" in result.stderr and "no CUDA device" in result.stderr
 

@@ -43,7 +43,9 @@ def surface_albedo(points: np.ndarray, seed: int) -> np.ndarray:
     weights = np.array([0.35, 0.3, 0.2, 0.15])
     offset = rng.uniform(-1000.0, 1000.0, size=3)
     shifted = points + offset
-    noise = sum(wt * value_noise(shifted, c, table) for wt, c in zip(weights, cells, strict=True))
+    noise = np.zeros(len(points))
+    for wt, c in zip(weights, cells, strict=True):
+        noise += wt * value_noise(shifted, c, table)
     colour_a, colour_b = rng.uniform(0.1, 1.0, size=(2, 3))
     if rng.random() < 0.5:  # 3-D checker
         size = rng.uniform(12.0, 26.0)
