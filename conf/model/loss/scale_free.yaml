@@ -17,7 +17,7 @@ lambda_c: 1.0
 # from the built-in scenes for 600 steps at 128x192, seed 42 matched with 2 (426 mm, 40 % less error with
 # the true sources than with wrong ones; 626 mm with 1), seed 1 did not (677 mm with 2, 647 with 1): the
 # mean of the two seeds is lower with 2. Whether a run starts matching within 600 steps depends on the
-# order of its training frames (four of nine runs did; experiments/README.md, "Learning on real
+# order of its training frames (four of ten runs did; experiments/README.md, "Learning on real
 # hand-held frames"). The class's own default is 1
 target_intervals: 2.0
 focal_gamma: 0.0
