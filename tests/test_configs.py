@@ -120,6 +120,15 @@ def test_each_data_option_sets_the_dhs3_spacing(tmp_path: Path, overrides: list[
     assert spacings and set(spacings) == {spacing}, spacings
 
 
+@pytest.mark.parametrize("spacing", ["0", "-0.5"])
+def test_a_spacing_that_is_not_positive_is_refused(tmp_path: Path, spacing: str) -> None:
+    cfg = compose_app(
+        ["data=blendedmvs", f"data.root={tmp_path}", f"epipolar_pixel_interval={spacing}"], tmp_path
+    )
+    with pytest.raises(Exception, match="epipolar_pixel_interval"):
+        hydra.utils.instantiate(cfg.model)
+
+
 def test_every_data_option_has_a_default_loss_file() -> None:
     assert {f"default_{d}" for d in _options("data")} <= set(_options("model/loss"))
 

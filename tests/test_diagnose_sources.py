@@ -184,6 +184,14 @@ def test_the_command_names_a_device_it_cannot_use() -> None:
     assert result.returncode == 2 and "--device cuda" in result.stderr and "no CUDA device" in result.stderr
 
 
+def test_the_command_names_a_device_string_torch_does_not_know() -> None:
+    result = run_cli(
+        "sources", "--untrained", "--device", "gpu", module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S
+    )
+    assert result.returncode == 2 and "--device gpu: not a torch device" in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr
+
+
 @pytest.mark.gpu
 def test_the_ablation_on_cuda_matches_the_cpu(tmp_path: Path) -> None:
     """``--device cuda`` evaluates the same network on the same samples: the same MAEs to float precision."""

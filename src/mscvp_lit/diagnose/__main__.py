@@ -63,7 +63,10 @@ def evaluate_on(module: torch.nn.Module, device: torch.device) -> Callable[[MVSB
 
 def sources_command(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
-    device = torch.device(args.device)
+    try:
+        device = torch.device(args.device)
+    except RuntimeError as err:
+        raise ConfigError(f"--device {args.device}: not a torch device (cpu, cuda, cuda:1, ...)") from err
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ConfigError(f"--device {args.device}: torch sees no CUDA device")
     ckpt = Path(args.ckpt) if args.ckpt else None

@@ -224,6 +224,10 @@ class EpipolarHypotheses(HypothesisStrategy):
             raise ValueError(
                 f"unknown interval statistic {interval_statistic!r}; expected 'mean' or 'median'"
             )
+        if not pixel_interval > 0.0:
+            raise ValueError(
+                f"pixel_interval (epipolar_pixel_interval) must be > 0 source pixels, got {pixel_interval}"
+            )
         if not 0.0 <= min_baseline_angle < 90.0:
             raise ValueError(f"min_baseline_angle must be in [0, 90) degrees, got {min_baseline_angle}")
         self.pixel_interval = pixel_interval
