@@ -12,7 +12,7 @@ _target_: mscvp_lit.data.datasets.synthetic.SyntheticDataModule
 root: ${paths.cache_dir}/synthetic
 # the generated DTU point-cloud ground truth (SyntheticDataModule.data_dir / "dtu_gt"; the folder name
 # comes from mscvp_lit.data.datasets.synthetic.synthetic_folder_name, so it follows the generator version)
-dtu_gt_root: ${.root}/${mscvp_synthetic_folder:${.num_train_scenes},${.num_val_scenes},${.num_test_scenes},${.num_views},${.num_lights},${.image_size[0]},${.image_size[1]},${.scene_seed},${.layout}}/dtu_gt
+dtu_gt_root: ${.root}/${mscvp_synthetic_folder:${.num_train_scenes},${.num_val_scenes},${.num_test_scenes},${.num_views},${.num_lights},${.image_size[0]},${.image_size[1]},${.scene_seed},${.layout},${.arrangement}}/dtu_gt
 num_workers: 0
 pin_memory: false
 persistent_workers: false
@@ -25,6 +25,11 @@ num_test_scenes: 2
 num_views: 10
 num_lights: 7
 scene_seed: 0
+# tabletop: primitives on one fixed ground inside one fixed backdrop (under the fixed camera arc a pixel's
+# depth is nearly the same in every scene: a network can learn it without matching); scattered: random
+# positions, ground height, backdrop radius and texture scales, so only parallax tells the depth
+# (pretraining for real data: experiments/README.md, "Pretraining that matches")
+arrangement: tabletop
 # dtu | blendedmvs (default: the top-level synthetic_layout, which BlendedMVS experiments set)
 layout: ${oc.select:synthetic_layout,dtu}
 train_lights: [0, 3, 6]

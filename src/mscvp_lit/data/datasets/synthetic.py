@@ -30,12 +30,15 @@ def synthetic_folder_name(
     width: int,
     seed: int,
     layout: str,
+    arrangement: str = "tabletop",
 ) -> str:
-    """The cache folder name of a synthetic data set: a readable key of every generation parameter.
+    """The cache folder name of a synthetic data set: a readable key of every generation parameter (the
+    default arrangement unnamed, so earlier caches keep their name).
 
     ``conf/data/synthetic.yaml`` calls it for ``dtu_gt_root`` (resolver ``mscvp_synthetic_folder``).
     """
-    return f"g{GENERATOR_VERSION}_seed{seed}_{num_train}-{num_val}-{num_test}_{views}v{lights}l_{height}x{width}_{layout}"
+    name = f"g{GENERATOR_VERSION}_seed{seed}_{num_train}-{num_val}-{num_test}_{views}v{lights}l_{height}x{width}_{layout}"
+    return name if arrangement == "tabletop" else f"{name}_{arrangement}"
 
 
 class SyntheticDataModule(MVSDataModule):
@@ -52,6 +55,9 @@ class SyntheticDataModule(MVSDataModule):
         layout: ``dtu`` (training layout for train/val, evaluation layout for test, with DTU point-cloud
             ground truth at ``dtu_gt_root``) or ``blendedmvs``.
         train_lights, val_lights: lights used by the training / validation samples (default: all / [3]).
+        arrangement: ``tabletop`` (primitives on one fixed ground: depth readable from the pixel
+            position, a matching-free shortcut) or ``scattered`` (random positions, ground, backdrop and
+            texture scales: only parallax tells the depth); see :mod:`mscvp_lit.data.synthetic.scene`.
     """
 
     option = "synthetic"
@@ -81,6 +87,7 @@ class SyntheticDataModule(MVSDataModule):
         layout: str = "dtu",
         train_lights: Sequence[int] | None = None,
         val_lights: Sequence[int] | None = (3,),
+        arrangement: str = "tabletop",
         **kwargs: Any,
     ) -> None:
         super().__init__(root=root, **kwargs)
@@ -99,6 +106,7 @@ class SyntheticDataModule(MVSDataModule):
             width=width,
             seed=scene_seed,
             layouts=(layout,),
+            arrangement=arrangement,
         )
         self.layout = layout
         names = [scan_name(i) for i in range(self.params.num_scenes)]
@@ -126,6 +134,7 @@ class SyntheticDataModule(MVSDataModule):
             width,
             scene_seed,
             layout,
+            arrangement,
         )
         self.data_dir = self.root / self.folder_name
         if self.dtu_gt_root is None:

@@ -7,6 +7,7 @@ import sys
 import time
 
 from .generate import SyntheticParams, generate
+from .scene import ARRANGEMENTS
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,11 +20,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--height", type=int, default=128)
     parser.add_argument("--width", type=int, default=160)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--arrangement",
+        choices=ARRANGEMENTS,
+        default="tabletop",
+        help="tabletop: primitives on a fixed ground; scattered: random positions, ground, backdrop, texture scales",
+    )
     args = parser.parse_args(argv)
     layouts = ("dtu", "blendedmvs") if args.layout == "all" else (args.layout,)
     try:
         params = SyntheticParams(
-            args.scenes, args.views, args.lights, args.height, args.width, args.seed, layouts
+            args.scenes,
+            args.views,
+            args.lights,
+            args.height,
+            args.width,
+            args.seed,
+            layouts,
+            args.arrangement,
         )
         start = time.perf_counter()
         out = generate(args.out, params)

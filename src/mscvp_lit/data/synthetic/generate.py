@@ -53,7 +53,7 @@ from .render import (
     pair_scores,
     render_view,
 )
-from .scene import BACKDROP, Scene, matmul, random_scene, sample_surfaces
+from .scene import ARRANGEMENTS, BACKDROP, Scene, make_scene, matmul, sample_surfaces
 
 GENERATOR_VERSION = 1
 TEST_LIGHT = 3
@@ -72,6 +72,7 @@ class SyntheticParams:
     width: int = 160
     seed: int = 0
     layouts: tuple[str, ...] = ("dtu",)
+    arrangement: str = "tabletop"
 
     def __post_init__(self) -> None:
         if self.num_scenes < 1 or self.num_views < 2 or self.num_lights < 1:
@@ -83,9 +84,21 @@ class SyntheticParams:
         unknown = set(self.layouts) - {"dtu", "blendedmvs"}
         if unknown or not self.layouts:
             raise ValueError(f"unknown synthetic layouts {sorted(unknown)}; choose from 'dtu', 'blendedmvs'")
+        if self.arrangement not in ARRANGEMENTS:
+            raise ValueError(
+                f"unknown synthetic scene arrangement {self.arrangement!r}; choose from {', '.join(ARRANGEMENTS)}"
+            )
+
+    def record(self) -> dict[str, object]:
+        """The parameters as ``params.json`` stores them. The default arrangement is left out, so that
+        scenes generated before arrangements existed keep their record (and their cache folder)."""
+        fields = asdict(self)
+        if self.arrangement == "tabletop":
+            del fields["arrangement"]
+        return {"version": GENERATOR_VERSION, **fields}
 
     def digest(self) -> str:
-        payload = json.dumps({"version": GENERATOR_VERSION, **asdict(self)}, sort_keys=True)
+        payload = json.dumps(self.record(), sort_keys=True)
         return hashlib.sha1(payload.encode()).hexdigest()[:12]
 
 
@@ -124,7 +137,7 @@ def ensure_generated(
             if not (target / "params.json").is_file():
                 raise
     stored = json.loads((target / "params.json").read_text())
-    expected = json.loads(json.dumps({"version": GENERATOR_VERSION, **asdict(params)}))
+    expected = json.loads(json.dumps(params.record()))
     if any(stored.get(key) != value for key, value in expected.items()):
         raise ValueError(
             f"{target}: holds synthetic scenes generated with other parameters ({target / 'params.json'}); "
@@ -142,7 +155,7 @@ def _generate_into(root: Path, params: SyntheticParams) -> None:
         for sub in ("dtu_train", "dtu_test"):
             _write_dtu_cameras(root / sub / "Cameras", cameras, pairs)
     for index, scan in enumerate(scans):
-        scene = random_scene(params.seed * 100003 + index)
+        scene = make_scene(params.arrangement, params.seed * 100003 + index)
         views = [render_view(scene, cam, lights) for cam in cameras]
         if "dtu" in params.layouts:
             _write_dtu_scan(root, scan, views)
@@ -154,7 +167,7 @@ def _generate_into(root: Path, params: SyntheticParams) -> None:
         write_scan_list(root / "blendedmvs" / "training_list.txt", scans[: len(scans) - num_val] or scans)
         write_scan_list(root / "blendedmvs" / "validation_list.txt", scans[len(scans) - num_val :] or scans)
     with atomic_open(root / "params.json", "w") as handle:
-        json.dump({"version": GENERATOR_VERSION, **asdict(params), "scans": scans}, handle, indent=2)
+        json.dump({**params.record(), "scans": scans}, handle, indent=2)
 
 
 def _dtu_camera(camera: Camera) -> CameraFile:

@@ -130,7 +130,7 @@ def render_view(scene: Scene, camera: Camera, lights: np.ndarray) -> RenderedVie
         if sid < 0:
             continue
         sel = hits.surface == sid
-        albedo[sel] = surface_albedo(hits.points[sel], scene.texture_seeds[sid])
+        albedo[sel] = surface_albedo(hits.points[sel], scene.texture_seeds[sid], scene.texture_scale(sid))
     lambert = np.clip(matmul(hits.normals, lights.T), 0.0, None)  # [N, L]
     intensity = 0.85 + 0.3 * np.linspace(0.0, 1.0, lights.shape[0])[None, :]
     shade = (0.4 + 0.8 * lambert) * intensity

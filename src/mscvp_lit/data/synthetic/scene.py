@@ -1,6 +1,13 @@
 """Procedural scenes: textured primitives on a textured ground inside a textured backdrop, and exact
 ray casting against them.
 
+Two arrangements (``ARRANGEMENTS``): ``tabletop`` (primitives resting on one fixed ground inside one fixed
+backdrop: under the fixed camera arc every pixel of a view has nearly the same depth in every scene, so
+a network can learn the depth from where a pixel is and what its texture looks like, without matching)
+and ``scattered`` (primitives at random positions and orientations throughout the depth range, ground
+height, backdrop radius and every surface's texture scale random per scene: no pixel position and no
+texture frequency tells the depth, only the parallax between views does).
+
 World frame (mm): the scene centre is the origin, y points down (like the camera frame), the ground is
 the plane ``y = ground_y`` (below the centre) and the backdrop is the inside of a sphere of radius
 ``backdrop_radius`` around the origin. The cameras sit outside the backdrop; only its far side (seen from
@@ -15,6 +22,8 @@ import numpy as np
 
 BACKDROP, GROUND = 0, 1
 """Surface ids of the backdrop and the ground; primitives are numbered from 2."""
+ARRANGEMENTS = ("tabletop", "scattered")
+"""How a scene places its surfaces (module docstring); ``tabletop`` is the default."""
 
 
 @dataclass(frozen=True)
@@ -34,14 +43,18 @@ class Box:
 
 @dataclass(frozen=True)
 class Scene:
-    """One synthetic scene. ``primitives[i]`` has surface id ``i + 2``; ``seeds[s]`` seeds surface s's
-    texture."""
+    """One synthetic scene. ``primitives[i]`` has surface id ``i + 2``; ``texture_seeds[s]`` seeds
+    surface s's texture and ``texture_scales[s]`` (default 1 for every surface) scales its pattern."""
 
     primitives: list[Sphere | Box]
     ground_y: float = 60.0
     backdrop_radius: float = 300.0
     seed: int = 0
     texture_seeds: list[int] = field(default_factory=list)
+    texture_scales: list[float] = field(default_factory=list)
+
+    def texture_scale(self, surface: int) -> float:
+        return self.texture_scales[surface] if self.texture_scales else 1.0
 
 
 def matmul(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
@@ -100,6 +113,60 @@ def random_scene(seed: int) -> Scene:
                 primitives.append(Box(np.array([x, ground_y - 0.8 * half[1], z]), half, rot))
     texture_seeds = [int(s) for s in rng.integers(0, 2**31 - 1, size=2 + len(primitives))]
     return Scene(primitives, ground_y=ground_y, seed=seed, texture_seeds=texture_seeds)
+
+
+SCATTER_RADIUS_MM = 220.0
+"""Every surface of a ``scattered`` scene's primitives lies within this distance of the centre."""
+
+
+def _uniform_in_ball(rng: np.random.Generator, radius: float) -> np.ndarray:
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    return radius * rng.uniform() ** (1.0 / 3.0) * direction
+
+
+def scattered_scene(seed: int) -> Scene:
+    """A deterministic random ``scattered`` scene for ``seed``: 10-16 spheres, boxes and slabs in any
+    orientation, each wholly inside a ball of radius 220 mm around the centre (so inside the DTU depth
+    range, 425-1065 mm, of the camera arc), the ground 40-140 mm below the centre, the backdrop radius
+    240-380 mm, and each surface's texture scaled by a log-uniform factor in [0.5, 2]."""
+    rng = np.random.default_rng(seed)
+    ground_y = float(rng.uniform(40.0, 140.0))
+    backdrop_radius = float(rng.uniform(240.0, 380.0))
+    primitives: list[Sphere | Box] = []
+    for _ in range(int(rng.integers(10, 17))):
+        kind = rng.choice(["sphere", "box", "slab"], p=[0.4, 0.35, 0.25])
+        rot = _rotation(*rng.uniform(-np.pi, np.pi, size=3))
+        if kind == "sphere":
+            radius = float(rng.uniform(20.0, 60.0))
+            primitives.append(Sphere(_uniform_in_ball(rng, SCATTER_RADIUS_MM - radius), radius))
+            continue
+        if kind == "box":
+            half = rng.uniform([15.0, 15.0, 15.0], [45.0, 45.0, 45.0])
+        else:
+            half = np.array([rng.uniform(35.0, 75.0), rng.uniform(25.0, 55.0), 3.0])
+        centre = _uniform_in_ball(rng, SCATTER_RADIUS_MM - float(np.linalg.norm(half)))
+        primitives.append(Box(centre, half, rot))
+    surfaces = 2 + len(primitives)
+    texture_seeds = [int(s) for s in rng.integers(0, 2**31 - 1, size=surfaces)]
+    texture_scales = [float(s) for s in np.exp(rng.uniform(np.log(0.5), np.log(2.0), size=surfaces))]
+    return Scene(
+        primitives,
+        ground_y=ground_y,
+        backdrop_radius=backdrop_radius,
+        seed=seed,
+        texture_seeds=texture_seeds,
+        texture_scales=texture_scales,
+    )
+
+
+def make_scene(arrangement: str, seed: int) -> Scene:
+    """The scene of ``arrangement`` (``ARRANGEMENTS``) for ``seed``."""
+    if arrangement == "tabletop":
+        return random_scene(seed)
+    if arrangement == "scattered":
+        return scattered_scene(seed)
+    raise ValueError(f"unknown scene arrangement {arrangement!r}; choose from {', '.join(ARRANGEMENTS)}")
 
 
 @dataclass(frozen=True)

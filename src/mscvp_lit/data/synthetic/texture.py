@@ -35,14 +35,15 @@ def value_noise(points: np.ndarray, cell: float, table: np.ndarray) -> np.ndarra
     return out
 
 
-def surface_albedo(points: np.ndarray, seed: int) -> np.ndarray:
-    """RGB albedo in [0.05, 0.95] at ``points`` [N, 3] for the surface textured with ``seed``. [N, 3]."""
+def surface_albedo(points: np.ndarray, seed: int, scale: float = 1.0) -> np.ndarray:
+    """RGB albedo in [0.05, 0.95] at ``points`` [N, 3] for the surface textured with ``seed``, every
+    pattern length (noise cells, checker size, stripe period) multiplied by ``scale``. [N, 3]."""
     rng = np.random.default_rng(seed)
     table = rng.random(_TABLE_SIZE)
     cells = (60.0, 28.0, 13.0, 6.0)
     weights = np.array([0.35, 0.3, 0.2, 0.15])
     offset = rng.uniform(-1000.0, 1000.0, size=3)
-    shifted = points + offset
+    shifted = points / scale + offset
     noise = np.zeros(len(points))
     for wt, c in zip(weights, cells, strict=True):
         noise += wt * value_noise(shifted, c, table)
