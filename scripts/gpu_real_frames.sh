@@ -2,7 +2,8 @@
 # Learning to match on real hand-held frames, on one CUDA device (about 8 minutes at most):
 #   1. the hold-out split of hololens_mini (views 60-74 held out, 56-59 left out; experiments/README.md,
 #      "Learning on real hand-held frames"),
-#   2. the pretraining of the real-frame recipe: the built-in scenes with model/loss=scale_free,
+#   2. the pretraining of the real-frame recipe (experiment=pretrain_matching: the scattered built-in
+#      scenes with model/loss=scale_free),
 #   3. two fine-tunings side by side on the device, STEPS steps at SIZE with a checkpoint every EVERY
 #      steps, both with data=blendedmvs's schedule (conf/schedule/blendedmvs.yaml): the real-frame recipe
 #      (its default loss, model/loss=scale_free, from the weights of 2) and the paper's loss from scratch,
@@ -13,7 +14,7 @@
 # Exit status: 0 all steps passed, 1 some step failed, 2 no CUDA device (CUDA=0 runs on the CPU, for a
 # dry run with small STEPS) or no data.
 # Usage: scripts/gpu_real_frames.sh   (environment: DATA, STEPS=2000, EVERY=500, SIZE=256,384, SEED=42,
-#        PRETRAIN_STEPS=300, OUT=outputs/gpu_real_frames, PY=.venv/bin/python, TRAIN_LIMIT=210 seconds per
+#        PRETRAIN_STEPS=900, OUT=outputs/gpu_real_frames, PY=.venv/bin/python, TRAIN_LIMIT=210 seconds per
 #        fine-tuning). CPU dry run: CUDA=0 PRETRAIN_STEPS=10 STEPS=20 EVERY=10 SIZE=64,96 scripts/gpu_real_frames.sh
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -23,7 +24,7 @@ STEPS="${STEPS:-2000}"
 EVERY="${EVERY:-500}"
 SIZE="${SIZE:-256,384}"
 SEED="${SEED:-42}"
-PRETRAIN_STEPS="${PRETRAIN_STEPS:-300}"
+PRETRAIN_STEPS="${PRETRAIN_STEPS:-900}"
 OUT="${OUT:-outputs/gpu_real_frames}"
 TRAIN_LIMIT="${TRAIN_LIMIT:-210}"
 CUDA="${CUDA:-1}"
@@ -61,8 +62,8 @@ touch "$OUT/.gpu_real_frames"
 split="$OUT/split"
 step 30 "hold-out split" "$PY" -m mscvp_lit.data.holdout "$DATA" "$split" --scan hololens000 --val-first 60 --gap 4
 
-# the real-frame recipe's pretraining (experiments/README.md: the built-in scenes, 300 steps)
-step 120 "pretraining" "$PY" -m mscvp_lit "${trainer[@]}" model/loss=scale_free \
+# the real-frame recipe's pretraining (experiments/README.md, "Pretraining that matches": 900 steps)
+step 180 "pretraining" "$PY" -m mscvp_lit "${trainer[@]}" experiment=pretrain_matching \
     "+trainer.max_steps=$PRETRAIN_STEPS" logger=csv test=false "seed=$SEED" "hydra.run.dir=$OUT/pretrain"
 
 finetune() {

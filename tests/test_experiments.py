@@ -116,7 +116,8 @@ def test_config_files_found() -> None:
 def test_experiment_file_header_names_its_row(name: str) -> None:
     lines = (CONF_DIR / "experiment" / f"{name}.yaml").read_text().splitlines()
     assert lines[0] == "# @package _global_"
-    assert lines[1].startswith("# Table ") or lines[1].startswith("# BlendedMVS"), lines[1]
+    # a paper row names its table (or the BlendedMVS section); a recipe says that it is not a row
+    assert lines[1].startswith(("# Table ", "# BlendedMVS", "# Recipe (not a paper row)")), lines[1]
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from helpers import compose_app
 from mscvp_lit.config import instantiate_node
@@ -115,3 +116,19 @@ def test_the_config_points_the_ground_truth_at_the_arrangements_folder(
     module = instantiate_node(cfg, "data")
     assert Path(str(cfg.data.dtu_gt_root)) == module.data_dir / "dtu_gt"
     assert module.params.arrangement == arrangement
+
+
+def test_the_pretraining_recipe_is_the_measured_command(tmp_path: Path) -> None:
+    # experiments/README.md, "Pretraining that matches": the run its numbers come from
+    measured = [
+        "model/loss=scale_free",
+        "data.arrangement=scattered",
+        "data.num_train_scenes=15",
+        "test=false",
+    ]
+    recipe = compose_app(["experiment=pretrain_matching"], tmp_path)
+    command = compose_app(measured, tmp_path)
+    for key in ("data", "model", "trainer", "callbacks"):
+        assert OmegaConf.to_container(recipe[key]) == OmegaConf.to_container(command[key]), key
+    for key in ("train", "test", "seed", "epipolar_pixel_interval"):
+        assert recipe[key] == command[key], key
