@@ -252,7 +252,7 @@ def test_a_text_file_as_checkpoint_is_named(tmp_path: Path, content: str) -> Non
             "model.net.plan.levels.stage1.strategy.num_hypothesis=8",
             "did you mean model.net.plan.levels.stage1.strategy.num_hypotheses=8?",
         ),
-        ("data.zzzz=1", "data has no key 'zzzz'; its keys: _target_, batch_size"),
+        ("data.zzzz=1", "data has no key 'zzzz'; its keys: _target_, arrangement, batch_size"),
     ],
 )
 def test_nested_key_typos_get_the_right_override(override: str, expected: str) -> None:
