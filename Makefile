@@ -18,9 +18,10 @@ install:
 test:
 	$(PY) -m pytest -q -m "not slow and not gpu" --durations=15
 
-# the main job trained and tested against the untrained network (~3 min on two idle cores; CI runs it)
+# the main job trained and tested against the untrained network, and the real-data pretraining learning
+# to match (its source-view ablation: the main job's scenes cannot show it); ~10 min on two idle cores; CI runs it
 test-learning:
-	$(PY) -m pytest -q tests/test_app_run.py::test_main_job_learns
+	$(PY) -m pytest -q tests/test_app_run.py::test_main_job_learns tests/test_pretrain_matching.py
 
 test-all:
 	$(PY) -m pytest -q
