@@ -12,6 +12,7 @@ from ..base import Layout, MVSDataModule, node_value
 from ..samples import DepthPolicy
 from ..synthetic import SyntheticParams, ensure_generated, scan_name
 from ..synthetic.generate import GENERATOR_VERSION
+from ..synthetic.scene import DEFAULT_ARRANGEMENT
 from .blendedmvs import BlendedMVSLayout
 from .dtu import DTUTestLayout, DTUTrainLayout
 
@@ -30,7 +31,7 @@ def synthetic_folder_name(
     width: int,
     seed: int,
     layout: str,
-    arrangement: str = "tabletop",
+    arrangement: str = DEFAULT_ARRANGEMENT,
 ) -> str:
     """The cache folder name of a synthetic data set: a readable key of every generation parameter (the
     default arrangement unnamed, so earlier caches keep their name).
@@ -38,7 +39,7 @@ def synthetic_folder_name(
     ``conf/data/synthetic.yaml`` calls it for ``dtu_gt_root`` (resolver ``mscvp_synthetic_folder``).
     """
     name = f"g{GENERATOR_VERSION}_seed{seed}_{num_train}-{num_val}-{num_test}_{views}v{lights}l_{height}x{width}_{layout}"
-    return name if arrangement == "tabletop" else f"{name}_{arrangement}"
+    return name if arrangement == DEFAULT_ARRANGEMENT else f"{name}_{arrangement}"
 
 
 class SyntheticDataModule(MVSDataModule):
@@ -87,7 +88,7 @@ class SyntheticDataModule(MVSDataModule):
         layout: str = "dtu",
         train_lights: Sequence[int] | None = None,
         val_lights: Sequence[int] | None = (3,),
-        arrangement: str = "tabletop",
+        arrangement: str = DEFAULT_ARRANGEMENT,
         **kwargs: Any,
     ) -> None:
         super().__init__(root=root, **kwargs)

@@ -7,7 +7,7 @@ import sys
 import time
 
 from .generate import SyntheticParams, generate
-from .scene import ARRANGEMENTS
+from .scene import ARRANGEMENTS, DEFAULT_ARRANGEMENT
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--arrangement",
         choices=ARRANGEMENTS,
-        default="tabletop",
+        default=DEFAULT_ARRANGEMENT,
         help="tabletop: primitives on a fixed ground; scattered: random positions, ground, backdrop, texture scales",
     )
     args = parser.parse_args(argv)

@@ -53,7 +53,7 @@ from .render import (
     pair_scores,
     render_view,
 )
-from .scene import ARRANGEMENTS, BACKDROP, Scene, make_scene, matmul, sample_surfaces
+from .scene import ARRANGEMENTS, BACKDROP, DEFAULT_ARRANGEMENT, Scene, make_scene, matmul, sample_surfaces
 
 GENERATOR_VERSION = 1
 TEST_LIGHT = 3
@@ -72,7 +72,7 @@ class SyntheticParams:
     width: int = 160
     seed: int = 0
     layouts: tuple[str, ...] = ("dtu",)
-    arrangement: str = "tabletop"
+    arrangement: str = DEFAULT_ARRANGEMENT
 
     def __post_init__(self) -> None:
         if self.num_scenes < 1 or self.num_views < 2 or self.num_lights < 1:
@@ -93,7 +93,7 @@ class SyntheticParams:
         """The parameters as ``params.json`` stores them. The default arrangement is left out, so that
         scenes generated before arrangements existed keep their record (and their cache folder)."""
         fields = asdict(self)
-        if self.arrangement == "tabletop":
+        if self.arrangement == DEFAULT_ARRANGEMENT:
             del fields["arrangement"]
         return {"version": GENERATOR_VERSION, **fields}
 

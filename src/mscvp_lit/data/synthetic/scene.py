@@ -22,8 +22,10 @@ import numpy as np
 
 BACKDROP, GROUND = 0, 1
 """Surface ids of the backdrop and the ground; primitives are numbered from 2."""
-ARRANGEMENTS = ("tabletop", "scattered")
-"""How a scene places its surfaces (module docstring); ``tabletop`` is the default."""
+DEFAULT_ARRANGEMENT = "tabletop"
+"""The arrangement of the built-in scenes unless one is asked for; unnamed in records and cache folders."""
+ARRANGEMENTS = (DEFAULT_ARRANGEMENT, "scattered")
+"""How a scene places its surfaces (module docstring)."""
 
 
 @dataclass(frozen=True)
