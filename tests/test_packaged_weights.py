@@ -57,7 +57,7 @@ def test_the_app_tests_a_scene_with_the_packaged_weights(tmp_path: Path) -> None
     )
     assert result.returncode == 0, result.stderr[-3000:]
     assert read_metrics(run_dir)["status"] == "ok"
-    assert len(list((run_dir / "depth" / "scene").glob("*.pfm"))) == 2  # debug=smoke: 2 test batches
+    assert len(list((run_dir / "depth" / "scene").glob("*.pfm"))) == 4  # debug=smoke: 4 test batches
 
 
 @pytest.mark.slow

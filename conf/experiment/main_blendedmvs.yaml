@@ -23,6 +23,8 @@ data:
   batch_size: 8
 # the paper's DHS3 spacing (data=blendedmvs alone samples 0.5 pixel apart, conf/schedule/blendedmvs.yaml)
 epipolar_pixel_interval: 1.0
+# from scratch, as the paper trains (data=blendedmvs alone starts from the packaged pretraining)
+init_from: null
 # debug=smoke stands in synthetic scenes written in the BlendedMVS layout, so that its loader runs
 synthetic_layout: blendedmvs
 

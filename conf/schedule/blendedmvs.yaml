@@ -8,3 +8,9 @@
 # hand-held frames", "The finest level's spacing"). Selected by main.yaml from the data choice; the
 # paper's BlendedMVS row (experiment=main_blendedmvs) keeps one pixel.
 epipolar_pixel_interval: 0.5
+# A training starts from the packaged pretraining (mscvp_lit/weights/pretrain_matching.json: the default
+# network trained on the scattered built-in scenes, where only parallax tells the depth); from random
+# weights most 600-step trainings on real frames learned a depth prior instead of matching
+# (experiments/README.md, "Pretraining that matches"). init_from=null trains from scratch, init_from=PATH
+# starts from other weights; a resume (ckpt_path=) or another network leaves it out.
+init_from: packaged:pretrain_matching
