@@ -49,7 +49,7 @@ def test_blendedmvs_layout_on_hololens(tmp_path: Path) -> None:
     args = ("data=blendedmvs", f"data.root={HOLOLENS}", "debug=smoke", "data.test_views=4")
     metrics = assert_ok(run_cli(*args, f"hydra.run.dir={tmp_path}"), tmp_path)
     assert metrics["metrics"]["val/mae"] is not None and metrics["metrics"]["test/mae"] is not None
-    assert len(list((tmp_path / "depth" / "hololens000").glob("*.pfm"))) == 2  # limit_test_batches
+    assert len(list((tmp_path / "depth" / "hololens000").glob("*.pfm"))) == 4  # limit_test_batches
     assert metrics["global_step"] == 4
 
 
@@ -58,7 +58,8 @@ def test_dtu_evaluation_layout_on_scan24(tmp_path: Path) -> None:
     args = ("data=dtu", f"data.root={DTU_SCAN24}", "data.test_scans=[24]", "train=false", "debug=smoke")
     assert_ok(run_cli(*args, f"hydra.run.dir={tmp_path}"), tmp_path)
     depths = sorted((tmp_path / "depth" / "scan24").glob("*.pfm"))
-    assert [p.stem for p in depths] == ["00000000", "00000001"]  # view ids from pair.txt
+    # the first 4 reference views (debug=smoke's limit_test_batches), ids from pair.txt
+    assert [p.stem for p in depths] == ["00000000", "00000001", "00000002", "00000008"]
     assert (tmp_path / "points" / "scan24.ply").is_file()
 
 

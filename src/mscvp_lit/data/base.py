@@ -38,7 +38,18 @@ from .samples import DepthPolicy, OnBadSample, Validation
 from .transforms import ViewTransform
 
 SPLITS = ("train", "val", "test")
-__all__ = ["SPLITS", "Layout", "MVSDataModule", "folder_problem", "loader_problems", "node_value"]
+MIN_VIEWS = 2
+"""Views per sample at least: the reference and one source."""
+__all__ = [
+    "MIN_VIEWS",
+    "SPLITS",
+    "Layout",
+    "MVSDataModule",
+    "folder_problem",
+    "loader_problems",
+    "node_value",
+    "views_problems",
+]
 
 
 def _positive_int_problem(key: str, value: Any) -> str | None:
@@ -65,6 +76,20 @@ def loader_problems(
     if not isinstance(num_workers, int) or num_workers < 0:
         problems.append(f"num_workers must be >= 0, got {num_workers}")
     return [problem for problem in problems if problem]
+
+
+def views_problems(train_views: Any = 3, val_views: Any = 3, test_views: Any = 5) -> list[str]:
+    """What is wrong with the views per sample of each split (one line each; empty when nothing is): a
+    sample is a reference view and at least one source, so each must be an integer >= 2."""
+    problems = []
+    for split, value in (("train", train_views), ("val", val_views), ("test", test_views)):
+        if value is None or (isinstance(value, int) and not isinstance(value, bool) and value >= MIN_VIEWS):
+            continue
+        problems.append(
+            f"data.{split}_views={value} is too few: a sample is a reference view and at least one source "
+            f"view, so data.{split}_views must be an integer >= {MIN_VIEWS} (e.g. data.{split}_views={MIN_VIEWS})"
+        )
+    return problems
 
 
 def folder_problem(key: str, value: str | Path | None) -> str | None:
@@ -144,6 +169,7 @@ class MVSDataModule(L.LightningDataModule):
     ) -> None:
         super().__init__()
         problems = loader_problems(batch_size, val_batch_size, test_batch_size, num_workers)
+        problems += views_problems(train_views, val_views, test_views)
         if problems:
             raise ValueError("; ".join(problems))
         self.root = Path(root) if root is not None else None
@@ -174,14 +200,15 @@ class MVSDataModule(L.LightningDataModule):
     @classmethod
     def config_problems(cls, node: Mapping[str, Any], cache_dir: Path | None) -> list[str]:
         """What is wrong with the ``data`` config ``node`` of this class, found without building it
-        (one line each): the loader settings, then :meth:`root_problems`."""
+        (one line each): :meth:`root_problems`, the loader settings, the views per sample."""
         loader = loader_problems(
             node_value(node, "batch_size"),
             node_value(node, "val_batch_size"),
             node_value(node, "test_batch_size"),
             node_value(node, "num_workers") or 0,
         )
-        return cls.root_problems(node, cache_dir) + loader
+        views = views_problems(*(node_value(node, f"{split}_views") for split in SPLITS))
+        return cls.root_problems(node, cache_dir) + loader + views
 
     @classmethod
     def root_problems(cls, node: Mapping[str, Any], cache_dir: Path | None) -> list[str]:
@@ -213,6 +240,11 @@ class MVSDataModule(L.LightningDataModule):
         """(layout, scan names, depth policy) of ``split``."""
         raise NotImplementedError
 
+    def _scan_origin(self, split: str) -> str | None:
+        """Where ``split``'s scan names come from, for hints (a config key, a scan list file), or None:
+        the split's ``data.<split>_scans`` key."""
+        return None
+
     def _require_root(self, key: str = "root") -> Path:
         """The data folder ``self.<key>`` (``root``, or a split's own root such as ``train_root``);
         raises when it is not set or is not a folder (:func:`folder_problem`)."""
@@ -241,6 +273,7 @@ class MVSDataModule(L.LightningDataModule):
             validate=self.validate,
             name=f"{type(self).__name__}.{split}",
             config_prefix=f"data.{split}_",
+            scan_origin=self._scan_origin(split),
         )
 
     def setup(self, stage: str | None = None) -> None:

@@ -60,6 +60,7 @@ class MVSDataset(Dataset):
         name: used in messages (e.g. "train").
         config_prefix: the config prefix of this split's settings, named in hints (``data.train_``:
             ``data.train_views``, ``data.train_crop``); None: the argument names (``num_views``).
+        scan_origin: where ``scans`` came from, named in hints (a config key, a scan list file), or None.
     """
 
     def __init__(
@@ -75,6 +76,7 @@ class MVSDataset(Dataset):
         num_threads: int | None = None,
         name: str = "dataset",
         config_prefix: str | None = None,
+        scan_origin: str | None = None,
     ) -> None:
         super().__init__()
         if on_bad_sample not in ("error", "skip"):
@@ -84,7 +86,11 @@ class MVSDataset(Dataset):
         if depth not in ("required", "optional", "none"):
             raise ValueError(f"depth must be 'required', 'optional' or 'none', got {depth!r}")
         if num_views < 2:
-            raise ValueError(f"{name}: num_views must be >= 2 (reference + sources), got {num_views}")
+            key = f"{config_prefix}views" if config_prefix is not None else "num_views"
+            raise ValueError(
+                f"{name}: {key}={num_views} is too few: a sample is a reference view and at least one "
+                f"source view, so {key} must be >= 2"
+            )
         if not scans:
             raise ValueError(f"{name}: the scan list is empty (layout {layout.describe()})")
         if depth_num_planes <= 0:
@@ -108,6 +114,7 @@ class MVSDataset(Dataset):
             num_threads or os.cpu_count() or 1,
             name,
             config_prefix,
+            scan_origin,
         )
         self._pairs = index.pairs
         self._cameras = index.cameras

@@ -32,5 +32,13 @@ class Layout(ABC):
     def depth_file(self, scan: str, view: int) -> Path | None:
         """The ground-truth depth of ``view``, or None where this layout / scan has none."""
 
+    def available_scans(self) -> list[str] | None:
+        """The scans found under ``root`` (sorted), named in hints; None where the layout cannot list them."""
+        return None
+
+    def scan_option(self, scan: str) -> str:
+        """How ``scan`` is written in a ``data.*_scans`` override (its name, unless a layout numbers them)."""
+        return scan
+
     def describe(self) -> str:
         return f"{type(self).__name__}({self.root})"

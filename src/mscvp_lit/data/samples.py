@@ -15,7 +15,9 @@ would crop away more than half of the source is refused.
   depth).
 
 A problem raises :class:`DataFormatError` naming the file and what is wrong (``on_bad_sample="error"``),
-or (``"skip"``) drops the samples that need that file with a :class:`BadSampleWarning` naming it.
+or (``"skip"``) drops the samples that need that file with a :class:`BadSampleWarning` naming it. Scans
+without a folder are named together in one error (or, skipped, one warning) that lists the scans the
+layout holds; when no scan asked for has a folder, skipping cannot help and that error is raised.
 """
 
 from __future__ import annotations
@@ -114,6 +116,8 @@ class SampleIndex:
         name: used in messages (e.g. "train").
         config_prefix: the config prefix of this split's settings (``data.train_``: hints name
             ``data.train_views`` and ``data.train_crop``), or None (hints name ``num_views``).
+        scan_origin: where ``scans`` came from, named in hints (``data.test_scans``, a scan list file),
+            or None (the ``scans`` config key of the split).
     """
 
     def __init__(
@@ -128,6 +132,7 @@ class SampleIndex:
         num_threads: int,
         name: str,
         config_prefix: str | None = None,
+        scan_origin: str | None = None,
     ) -> None:
         self.layout = layout
         self.num_views = num_views
@@ -136,12 +141,15 @@ class SampleIndex:
         self.validate: Validation = validate
         self.name = name
         self.config_prefix = config_prefix
+        self.scan_origin = scan_origin
         self._num_threads = num_threads
         self.pairs: dict[str, dict[int, list[int]]] = {}
         self.cameras: dict[Path, CameraFile] = {}
         self.image_sizes: dict[Path, tuple[int, int]] = {}
         self._camera_errors: dict[Path, DataFormatError] = {}
         self._problem_counts: dict[tuple[Path, str], tuple[DataFormatError, int]] = {}
+        # problems that left out whole scans before their samples were counted: (problem, scans)
+        self._scan_problems: dict[tuple[Path, str], tuple[DataFormatError, list[str]]] = {}
         self.has_depth = False
         self.samples: list[Sample] = self._build(list(dict.fromkeys(str(s) for s in scans)), depth)
 
@@ -151,8 +159,10 @@ class SampleIndex:
 
     @property
     def problems(self) -> list[tuple[DataFormatError, int]]:
-        """(problem, number of samples skipped for it) found while building."""
-        return list(self._problem_counts.values())
+        """(problem, number of samples skipped for it) found while building; 0 for a problem that left
+        out whole scans before their samples were counted (a missing scan folder, a broken pair list)."""
+        samples = list(self._problem_counts.values())
+        return samples + [(err, 0) for err, _ in self._scan_problems.values()]
 
     def _problem(self, err: DataFormatError, num_samples: int) -> None:
         """Raise (error mode) or record a problem that costs ``num_samples`` samples (skip mode)."""
@@ -162,9 +172,52 @@ class SampleIndex:
         previous = self._problem_counts.get(key, (err, 0))[1]
         self._problem_counts[key] = (err, previous + num_samples)
 
+    def _scan_problem(self, err: DataFormatError, scans: Sequence[str]) -> None:
+        """Raise (error mode) or record a problem that leaves out the whole of ``scans`` (skip mode)."""
+        if self.on_bad_sample == "error":
+            raise err
+        key = (err.path, err.problem)
+        self._scan_problems.setdefault(key, (err, []))[1].extend(scans)
+
+    def _scans_key(self) -> str:
+        """The config key of this split's scans, for hints."""
+        return f"{self.config_prefix}scans" if self.config_prefix is not None else "scans"
+
+    def _present_scans(self, scans: list[str]) -> list[str]:
+        """``scans`` that have a folder; those without one are one problem, raised even in skip mode when
+        no scan is left."""
+        missing = [scan for scan in scans if not self.layout.scan_dir(scan).is_dir()]
+        if not missing:
+            return scans
+        present = [scan for scan in scans if scan not in missing]
+        first = self.layout.scan_dir(missing[0])
+        problem = f"scan {missing[0]!r}: folder does not exist"
+        if len(missing) > 1:
+            shown = ", ".join(missing[1:6]) + (", ..." if len(missing) > 6 else "")
+            problem += f"; nor do those of {len(missing) - 1} more of the {len(scans)} scans ({shown})"
+        key = self._scans_key()
+        origin = self.scan_origin or key
+        available = self.layout.available_scans() or []
+        if available:
+            names = ", ".join(available[:10]) + (", ..." if len(available) > 10 else "")
+            example = ",".join(self.layout.scan_option(scan) for scan in available[:10])
+            hint = (
+                f"the scans come from {origin}, but {self.layout.root} holds {names}: name scans that are "
+                f"there, e.g. {key}=[{example}]"
+            )
+        else:
+            hint = f"check the scan names ({origin}) and that the data root holds them"
+        if present:
+            hint += ", or set data.on_bad_sample=skip to leave out the scans without a folder"
+        err = DataFormatError(first, problem, hint=hint)
+        if not present:
+            raise err
+        self._scan_problem(err, missing)
+        return present
+
     def _build(self, scans: list[str], depth_policy: DepthPolicy) -> list[Sample]:
         candidates: list[Sample] = []
-        for scan in scans:
+        for scan in self._present_scans(scans):
             candidates += self._scan_candidates(scan)
         self.has_depth, candidates = self._decide_depth(candidates, depth_policy)
         samples = self._check_files(candidates)
@@ -180,14 +233,11 @@ class SampleIndex:
 
     def _scan_candidates(self, scan: str) -> list[Sample]:
         layout = self.layout
-        if not layout.scan_dir(scan).is_dir():
-            self._problem(DataFormatError(layout.scan_dir(scan), f"scan {scan!r}: folder does not exist"), 0)
-            return []
         pair_path = layout.pair_file(scan)
         try:
             pairs = read_pair_file(pair_path)
         except DataFormatError as pair_error:
-            self._problem(pair_error, 0)
+            self._scan_problem(pair_error, [scan])
             return []
         self.pairs[scan] = {ref: [src for src, _ in sources] for ref, sources in pairs.items()}
         lines = pair_line_numbers(pair_path)
@@ -360,16 +410,37 @@ class SampleIndex:
         return None
 
     def _report(self) -> None:
-        problems = self.problems
-        if not problems:
+        messages = [
+            f"{self.name}: skipping {_scan_count(scans)}: {err}"
+            for err, scans in self._scan_problems.values()
+        ]
+        messages += [
+            f"{self.name}: skipping {count} sample(s): {err}" for err, count in self._problem_counts.values()
+        ]
+        if not messages:
             return
-        total = sum(n for _, n in problems)
-        for err, count in problems[:MAX_WARNINGS]:
-            warnings.warn(f"{self.name}: skipping {count} sample(s): {err}", BadSampleWarning, stacklevel=6)
-        if len(problems) > MAX_WARNINGS:
+        for message in messages[:MAX_WARNINGS]:
+            warnings.warn(message, BadSampleWarning, stacklevel=6)
+        if len(messages) > MAX_WARNINGS:
             warnings.warn(
-                f"{self.name}: {len(problems) - MAX_WARNINGS} more problems not shown",
+                f"{self.name}: {len(messages) - MAX_WARNINGS} more problems not shown",
                 BadSampleWarning,
                 stacklevel=6,
             )
-        log.warning("%s: skipped %d sample(s) for %d problem(s)", self.name, total, len(problems))
+        samples = sum(n for _, n in self._problem_counts.values())
+        scans = len({scan for _, names in self._scan_problems.values() for scan in names})
+        log.warning(
+            "%s: skipped %d sample(s) and %d scan(s) for %d problem(s)",
+            self.name,
+            samples,
+            scans,
+            len(messages),
+        )
+
+
+def _scan_count(scans: Sequence[str]) -> str:
+    """``scan 'scan3'`` or ``3 scans (scan3, scan5, scan9)``."""
+    if len(scans) == 1:
+        return f"scan {scans[0]!r}"
+    shown = ", ".join(scans[:6]) + (", ..." if len(scans) > 6 else "")
+    return f"{len(scans)} scans ({shown})"

@@ -32,6 +32,13 @@ class BlendedMVSLayout(Layout):
         folder = self.root / scan / "rendered_depth_maps"
         return folder / f"{view:08d}.pfm" if folder.is_dir() else None
 
+    def available_scans(self) -> list[str]:
+        """The scan folders (those holding ``cams/``) under ``root``, sorted."""
+        try:
+            return sorted(p.name for p in self.root.iterdir() if (p / "cams").is_dir())
+        except OSError:
+            return []
+
 
 class BlendedMVSDataModule(MVSDataModule):
     """BlendedMVS low-res layout. Scans come from list files under ``root`` (``train_list``,

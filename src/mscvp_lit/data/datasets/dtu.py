@@ -1,5 +1,11 @@
 """DTU: the CVP-MVSNet ``dtu-train-128`` (training / validation) and ``dtu-test-1200`` (evaluation)
-layouts, the standard MVSNet scan split and :class:`DTUDataModule` (``conf/data/dtu.yaml``)."""
+layouts, the standard MVSNet scan split and :class:`DTUDataModule` (``conf/data/dtu.yaml``).
+
+A split's scans are, in this order: the ``data.<split>_scans`` given; the scan list the data folder
+carries (``scan_list_train.txt`` / ``scan_list_val.txt`` / ``scan_list_test.txt``, as the CVP-MVSNet
+folders do); the standard MVSNet split. An evaluation folder (``Rectified/<scan>/`` only, no
+``Rectified/<scan>_train/``) is refused for training and validation with the ``train=false`` command.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..base import Layout, MVSDataModule
+from ...errors import ConfigError
+from ..base import SPLITS, Layout, MVSDataModule
+from ..io import DataFormatError, read_scan_list
 from ..samples import DepthPolicy
 
 # The standard DTU scan split used by MVSNet, CVP-MVSNet and MSCVP-MVSNet (scan numbers).
@@ -49,12 +57,42 @@ DTU_TEST_SCANS: tuple[int, ...] = (
 """The 22 evaluation scans."""
 
 
+SCAN_LIST_FILES: dict[str, str] = {
+    "train": "scan_list_train.txt",
+    "val": "scan_list_val.txt",
+    "test": "scan_list_test.txt",
+}
+"""The scan list a DTU data folder may carry per split (one scan name or number per line)."""
+
+TRAIN_SUFFIX = "_train"
+
+
 def dtu_scan_name(scan: int | str) -> str:
     """DTU scan number -> name: ``24 -> "scan24"``; a name is returned unchanged."""
     if isinstance(scan, int):
         return f"scan{scan}"
     text = str(scan)
     return f"scan{int(text)}" if text.isdigit() else text
+
+
+def _scan_number(name: str) -> str:
+    """``"scan24" -> "24"`` (how ``data.*_scans`` takes it); another name is returned unchanged."""
+    number = name.removeprefix("scan")
+    return number if name.startswith("scan") and number.isdigit() else name
+
+
+def _scan_sort_key(name: str) -> tuple[int, int | str]:
+    number = _scan_number(name)
+    return (0, int(number)) if number.isdigit() else (1, name)
+
+
+def _rectified_folders(root: Path) -> list[str]:
+    """The sub-folder names of ``root/Rectified`` (empty when it is missing)."""
+    folder = root / "Rectified"
+    try:
+        return [p.name for p in folder.iterdir() if p.is_dir()]
+    except OSError:
+        return []
 
 
 class _DTUCamerasLayout(Layout):
@@ -69,6 +107,9 @@ class _DTUCamerasLayout(Layout):
     def image_file(self, scan: str, view: int, light: int | None) -> Path:
         return self.scan_dir(scan) / f"rect_{view + 1:03d}_{light}_r5000.png"
 
+    def scan_option(self, scan: str) -> str:
+        return _scan_number(scan)
+
 
 class DTUTrainLayout(_DTUCamerasLayout):
     """CVP-MVSNet ``dtu-train-128``: ``Cameras/{v:08d}_cam.txt`` (K at 160x128), ``Cameras/pair.txt``,
@@ -80,10 +121,17 @@ class DTUTrainLayout(_DTUCamerasLayout):
         super().__init__(root, tuple(int(light) for light in lights))
 
     def scan_dir(self, scan: str) -> Path:
-        return self.root / "Rectified" / f"{scan}_train"
+        return self.root / "Rectified" / f"{scan}{TRAIN_SUFFIX}"
 
     def depth_file(self, scan: str, view: int) -> Path | None:
-        return self.root / "Depths" / f"{scan}_train" / f"depth_map_{view:04d}.pfm"
+        return self.root / "Depths" / f"{scan}{TRAIN_SUFFIX}" / f"depth_map_{view:04d}.pfm"
+
+    def available_scans(self) -> list[str]:
+        """The scans of ``Rectified/<scan>_train/``, in scan order."""
+        names = [
+            n.removesuffix(TRAIN_SUFFIX) for n in _rectified_folders(self.root) if n.endswith(TRAIN_SUFFIX)
+        ]
+        return sorted(names, key=_scan_sort_key)
 
 
 class DTUTestLayout(_DTUCamerasLayout):
@@ -101,11 +149,21 @@ class DTUTestLayout(_DTUCamerasLayout):
         folder = self.root / "Depths" / scan
         return folder / f"depth_map_{view:04d}.pfm" if folder.is_dir() else None
 
+    def available_scans(self) -> list[str]:
+        """The scans of ``Rectified/<scan>/`` (training folders ``<scan>_train`` excluded), in scan order."""
+        names = [n for n in _rectified_folders(self.root) if not n.endswith(TRAIN_SUFFIX)]
+        return sorted(names, key=_scan_sort_key)
 
-def _names(scans: Sequence[int | str] | None, what: str) -> list[str]:
-    if scans is None:
-        raise ValueError(f"{what} is not set")
-    return [dtu_scan_name(s) for s in scans]
+
+def is_evaluation_folder(root: Path) -> bool:
+    """Whether ``root`` is a DTU evaluation folder only: ``Rectified/`` holds scan folders, but none of the
+    training layout (``<scan>_train``)."""
+    folders = _rectified_folders(root)
+    return bool(folders) and not any(name.endswith(TRAIN_SUFFIX) for name in folders)
+
+
+STANDARD_SPLIT = "the standard MVSNet split"
+_STANDARD_SCANS = {"train": DTU_TRAIN_SCANS, "val": DTU_VAL_SCANS, "test": DTU_TEST_SCANS}
 
 
 class DTUDataModule(MVSDataModule):
@@ -113,7 +171,8 @@ class DTUDataModule(MVSDataModule):
     (default ``root``), test from the ``dtu-test-1200`` layout at ``test_root`` (default ``root``).
 
     Args (beyond :class:`MVSDataModule`):
-        train_scans, val_scans, test_scans: DTU scan numbers (or names); None: the standard split
+        train_scans, val_scans, test_scans: DTU scan numbers (or names); None: the split's scan list in
+            its data folder (:data:`SCAN_LIST_FILES`) where there is one, else the standard split
             (:data:`DTU_TRAIN_SCANS` / :data:`DTU_VAL_SCANS` / :data:`DTU_TEST_SCANS`: 79 / 18 / 22 scans).
         train_lights: lights of the training samples (0-6); val_lights (default: train_lights).
         test_light: the light of the test images (3).
@@ -139,10 +198,9 @@ class DTUDataModule(MVSDataModule):
         super().__init__(root=root, **kwargs)
         self.train_root = Path(train_root) if train_root is not None else None
         self.test_root = Path(test_root) if test_root is not None else None
-        self.scans = {
-            "train": _names(DTU_TRAIN_SCANS if train_scans is None else train_scans, "train_scans"),
-            "val": _names(DTU_VAL_SCANS if val_scans is None else val_scans, "val_scans"),
-            "test": _names(DTU_TEST_SCANS if test_scans is None else test_scans, "test_scans"),
+        self.explicit = {
+            split: None if scans is None else [dtu_scan_name(s) for s in scans]
+            for split, scans in (("train", train_scans), ("val", val_scans), ("test", test_scans))
         }
         self.lights = {
             "train": tuple(train_lights),
@@ -150,17 +208,73 @@ class DTUDataModule(MVSDataModule):
         }
         self.test_light = int(test_light)
 
+    def _root_key(self, split: str) -> str:
+        """The config key of ``split``'s data folder: ``test_root`` / ``train_root`` where set, else ``root``."""
+        key = "test_root" if split == "test" else "train_root"
+        return key if getattr(self, key) is not None else "root"
+
     def _root_of(self, split: str) -> Path:
         """``test_root`` for the test split, ``train_root`` for the others; ``root`` where that is None."""
-        key = "test_root" if split == "test" else "train_root"
-        return self._require_root(key if getattr(self, key) is not None else "root")
+        return self._require_root(self._root_key(split))
+
+    def scan_source(self, split: str) -> tuple[list[str], str]:
+        """(scan names of ``split``, where they come from): ``data.<split>_scans``, the scan list file in
+        the split's data folder, or :data:`STANDARD_SPLIT`. Raises :class:`DataFormatError` for a scan
+        list that cannot be read or is empty."""
+        explicit = self.explicit[split]
+        if explicit is not None:
+            return list(explicit), f"data.{split}_scans"
+        root = getattr(self, self._root_key(split))
+        path = Path(root).expanduser() / SCAN_LIST_FILES[split] if root is not None else None
+        if path is None or not path.is_file():
+            return [dtu_scan_name(s) for s in _STANDARD_SCANS[split]], STANDARD_SPLIT
+        try:
+            names = read_scan_list(path)
+        except DataFormatError as err:
+            err.hint = (
+                f"write one scan per line (e.g. scan24), or name the scans instead: data.{split}_scans=[24]"
+            )
+            raise
+        return [dtu_scan_name(name) for name in names], str(path)
+
+    @property
+    def scans(self) -> dict[str, list[str]]:
+        """Scan names per split (:meth:`scan_source`)."""
+        return {split: self.scan_source(split)[0] for split in SPLITS}
+
+    def _scan_origin(self, split: str) -> str | None:
+        return self.scan_source(split)[1]
+
+    def _refuse_evaluation_folder(self, split: str, root: Path) -> None:
+        """Raise :class:`ConfigError` when ``split`` (train or val) would read an evaluation-only folder."""
+        if not is_evaluation_folder(root):
+            return
+        key = f"data.{self._root_key(split)}"
+        found = DTUTestLayout(root).available_scans()
+        shown = ", ".join(f"Rectified/{name}/" for name in found[:3]) + (", ..." if len(found) > 3 else "")
+        command = "train=false"
+        test_scans, origin = self.scan_source("test")
+        test_root = getattr(self, self._root_key("test"))
+        test_found = DTUTestLayout(Path(test_root)).available_scans() if test_root is not None else found
+        if origin == STANDARD_SPLIT and not set(test_scans) <= set(test_found):
+            command += f" data.test_scans=[{','.join(_scan_number(n) for n in test_found)}]"
+            where = ""
+        elif origin == STANDARD_SPLIT:
+            where = " (the standard test scans)"
+        else:
+            where = f" (the test scans of {origin}: {', '.join(test_scans[:6])})"
+        raise ConfigError(
+            f"{key}={root} is a DTU evaluation folder (dtu-test-1200 layout: {shown} without the "
+            f"Rectified/<scan>_train/ and Depths/<scan>_train/ folders of the training layout), so it "
+            f"cannot be used for {'training' if split == 'train' else 'validation'}: evaluate on it with "
+            f"`{command}`{where}, or train from a dtu-train-128 folder with data.train_root=DIR"
+        )
 
     def _source(self, split: str) -> tuple[Layout, list[str], DepthPolicy]:
         if split == "test":
-            return (
-                DTUTestLayout(self._root_of("test"), self.test_light),
-                self.scans["test"],
-                "optional",
-            )
-        layout = DTUTrainLayout(self._root_of("train"), tuple(int(x) for x in self.lights[split]))
-        return layout, self.scans[split], "required"
+            test_layout = DTUTestLayout(self._root_of("test"), self.test_light)
+            return test_layout, self.scan_source("test")[0], "optional"
+        root = self._root_of(split)
+        self._refuse_evaluation_folder(split, root)
+        layout = DTUTrainLayout(root, tuple(int(x) for x in self.lights[split]))
+        return layout, self.scan_source(split)[0], "required"
