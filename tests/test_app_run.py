@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -31,6 +32,13 @@ def test_smoke_fit_resume_then_test(tmp_path: Path) -> None:
     for key in ("test/mae", "test/rmse", "test/abs_rel", "test/thres2mm"):
         assert metrics["metrics"][key] is not None and math.isfinite(metrics["metrics"][key]), key
     assert metrics["peak_memory_bytes"] > 0 and metrics["wall_time_s"] > 0
+    # the smoke run tests enough views for its fusion preset: a cloud with points, evaluated
+    clouds = json.loads((first / "pointcloud_metrics.json").read_text())
+    fusion, scans = clouds["fusion"], clouds["scans"]
+    assert scans and all(s["num_views"] > fusion["min_views"] for s in scans.values()), clouds
+    assert all(s["num_points"] > 0 for s in scans.values()), clouds
+    for key in ("test/acc", "test/comp", "test/overall"):
+        assert metrics["metrics"][key] is not None and math.isfinite(metrics["metrics"][key]), key
 
     resumed = tmp_path / "resume"
     # the best-by-val callback writes nothing in the resumed run: last.ckpt must not depend on it

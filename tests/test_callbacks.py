@@ -132,6 +132,7 @@ def run_test(
     loggers: list | bool = False,
     batch_size: int = 3,
     module: L.LightningModule | None = None,
+    limit_test_batches: int | float = 1.0,
     **writer_args: Any,
 ):
     out = tmp_path / "run"
@@ -145,6 +146,7 @@ def run_test(
         enable_progress_bar=False,
         enable_model_summary=False,
         default_root_dir=str(tmp_path),
+        limit_test_batches=limit_test_batches,
     )
     trainer.test(module or ExactDepthModule(), datamodule=SceneData(scenes, batch_size))
     return out, trainer, writer, probe
@@ -333,7 +335,80 @@ def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFix
     assert refuse(["--run-dir", str(out), "--conf-threshold", "2"]) == 2
     assert "conf_threshold must be in [0, 1], got 2.0" in capsys.readouterr().err
     assert refuse(["--run-dir", str(tmp_path / "nothing")]) == 2
-    assert "no depth maps" in capsys.readouterr().err
+    assert f"--run-dir {tmp_path / 'nothing'} does not exist" in capsys.readouterr().err
+    (tmp_path / "not_a_run").mkdir()
+    assert refuse(["--run-dir", str(tmp_path / "not_a_run")]) == 2
+    assert "no depth maps in this run folder" in capsys.readouterr().err
+
+
+def test_refusing_names_the_scans_of_the_run_and_warns_of_an_empty_cloud(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mscvp_lit.export.__main__ import EMPTY_CLOUD_STATUS
+    from mscvp_lit.export.__main__ import main as refuse
+
+    out, _, _, _ = run_test(tmp_path, build_scans(), write_previews=False, range_figures_per_scan=0)
+    assert refuse(["--run-dir", str(out), "--scans", "scan1", "scan99"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        f"--scans scan99: no depth maps of that scan in {out / 'depth'}; the run holds: scan1, scan2" in err
+    )
+    # 6 views: a pixel cannot have 6 other views agreeing; the cloud is written, empty, and said so
+    assert refuse(["--run-dir", str(out), "--scans", "scan1", "--min-views", "6"]) == EMPTY_CLOUD_STATUS == 3
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["num_points"] == 0
+    assert captured.err.startswith("warning: scan1: the fused cloud has 0 points (--preset cvp, 6 view(s))")
+    assert "min_views=6 other views agree" in captured.err and "pass --min-views 5" in captured.err
+    # enough views but no confidence passes: the confidence option is named
+    assert refuse(["--run-dir", str(out), "--scans", "scan1", "--conf-threshold", "1", "--overwrite"]) == 3
+    err = capsys.readouterr().err
+    assert "likely a low confidence" in err and "--conf-threshold 0.5" in err
+    help_text = export_help()
+    assert "exit status: 0 when every cloud has points; 3 when a cloud has 0 points" in help_text
+
+
+def export_help() -> str:
+    """``python -m mscvp_lit.export --help``, as argparse prints it."""
+    import contextlib
+    import io
+
+    from mscvp_lit.export.__main__ import main as refuse
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer), pytest.raises(SystemExit):
+        refuse(["--help"])
+    return " ".join(buffer.getvalue().split())
+
+
+def test_an_empty_cloud_names_the_test_batch_limit_that_cut_its_views(tmp_path: Path) -> None:
+    """Two of scan1's six views tested (limit_test_batches=2, one view a batch) against min_views=2:
+    the summary's advice is the batch limit, not the views per sample (data.test_views)."""
+    from mscvp_lit.run_summary import empty_cloud_warnings
+
+    with pytest.warns(
+        UserWarning,
+        match=r"scan1: fusing without views \[4, 7, 8, 9\] \(not in the test output; trainer\.limit_test_batches=2 ",
+    ):
+        _, _, writer, _ = run_test(
+            tmp_path,
+            build_scans(),
+            batch_size=1,
+            limit_test_batches=2,
+            write_previews=False,
+            range_figures_per_scan=0,
+        )
+    assert list(writer.scan_metrics) == ["scan1"]  # scan2 was never reached
+    assert (writer.scan_metrics["scan1"]["num_views"], writer.scan_metrics["scan1"]["num_points"]) == (2, 0)
+    assert writer.untested_views == {"scan1": VIEW_IDS[2:]}
+    assert (writer.test_batch_limit, writer.test_batch_size) == (2, 1)
+    (warning,) = empty_cloud_warnings([writer])
+    assert warning.startswith("points/scan1.ply has 0 points")
+    assert "trainer.limit_test_batches=2 left 4 of the scan's 6 views untested" in warning
+    assert (
+        "min_views=2 other tested views agree: test at least 3 views, e.g. trainer.limit_test_batches=3"
+        in (warning)
+    )
+    assert "data.test_views" not in warning
 
 
 def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:

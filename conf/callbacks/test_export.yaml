@@ -23,6 +23,8 @@ test_export:
   fuse_points: true
   range_figures_per_scan: 1
   range_row_fraction: 0.5
+  # colour-scale maximum of the error previews (depth units, mm on DTU; the bar reads ">= X mm" there);
+  # null: the 95th percentile of each view's errors (the bar's note says which)
   error_vmax: null
   dtu_thin: 0.2
   dtu_max_dist: 20.0

@@ -17,7 +17,9 @@ trainer:
   max_epochs: 1
   limit_train_batches: 4
   limit_val_batches: 1
-  limit_test_batches: 2
+  # 4 test views (test_batch_size 1): a reference and 3 other tested views, the most any fusion preset
+  # asks to agree (min_views), so the smoke run can fuse a cloud; with 2 every cloud stayed empty
+  limit_test_batches: 4
   log_every_n_steps: 1
 data:
   num_workers: 0

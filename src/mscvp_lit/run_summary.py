@@ -17,7 +17,10 @@ def output_paths(output_dir: Path) -> list[Path]:
 
 
 def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
-    """A warning per fused scan with 0 points, naming the fusion checks that removed every pixel."""
+    """A warning per fused scan with 0 points, naming the fusion checks that removed every pixel and the
+    setting that most likely did: ``trainer.limit_test_batches`` where it left too few views tested for
+    the fusion's ``min_views``, the fusion's ``min_views`` where the test set itself has too few views,
+    else the confidence threshold (an untrained or short-trained network)."""
     warnings = []
     for callback in callbacks:
         scan_metrics: Mapping[str, Mapping[str, Any]] = getattr(callback, "scan_metrics", None) or {}
@@ -25,17 +28,51 @@ def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
         settings: dict[str, Any] = getattr(getattr(fusion, "settings", None), "as_kwargs", dict)()
         checks = ", ".join(f"{k}={v}" for k, v in settings.items() if k in _CHECK_KEYS) or "its checks"
         preset = getattr(fusion, "preset", "?")
+        untested: Mapping[str, Sequence[int]] = getattr(callback, "untested_views", None) or {}
         for scan, metrics in sorted(scan_metrics.items()):
             if metrics.get("num_points") != 0:
                 continue
             views = metrics.get("num_views")
+            cause = _empty_cloud_cause(settings, views, list(untested.get(scan, [])), callback)
             warnings.append(
                 f"points/{scan}.ply has 0 points: no pixel passed the fusion checks (fusion={preset}: "
-                f"{checks}; {views} view(s)). Likely an untrained or short-trained network (low confidence) "
-                f"or too few views: relax the checks, e.g. {_relaxed(settings)}, or test more views "
-                "(data.test_views)"
+                f"{checks}; {views} view(s)). {cause}"
             )
     return warnings
+
+
+def fewest_agreeing_views(settings: Mapping[str, Any]) -> int | None:
+    """The fewest other views that must agree on a pixel for the fusion to keep it (its ``min_views``;
+    the loosest rule's where there are several), or None where the settings have none."""
+    value = settings.get("min_views")
+    values = list(value) if isinstance(value, (list, tuple)) else [value]
+    counts = [v for v in values if isinstance(v, int) and not isinstance(v, bool)]
+    return min(counts) if counts else None
+
+
+def _empty_cloud_cause(settings: Mapping[str, Any], views: Any, untested: list[int], callback: Any) -> str:
+    """Why a scan fused no point, and the key that fixes it."""
+    needed = fewest_agreeing_views(settings)
+    if not isinstance(views, int) or needed is None or views - 1 >= needed:
+        return (
+            "Likely an untrained or short-trained network (low confidence): relax the checks, e.g. "
+            f"{_relaxed(settings)}"
+        )
+    rule = f"the fusion keeps a pixel only where min_views={needed} other tested views agree"
+    if untested:
+        limit = getattr(callback, "test_batch_limit", None)
+        per_batch = max(int(getattr(callback, "test_batch_size", 1) or 1), 1)
+        batches = -(-(needed + 1) // per_batch)
+        cut = f"trainer.limit_test_batches={limit}" if limit is not None else "trainer.limit_test_batches"
+        return (
+            f"Too few views: {cut} left {len(untested)} of the scan's {views + len(untested)} views "
+            f"untested, and {rule}: test at least {needed + 1} views, e.g. "
+            f"trainer.limit_test_batches={batches} (null tests every view)"
+        )
+    if views >= 2:
+        lowered = f"callbacks.test_export.fusion_overrides='{{min_views: {views - 1}}}'"
+        return f"Too few views: the test set has {views} view(s) of the scan, and {rule}: lower it, e.g. {lowered}"
+    return f"Too few views: the test set has {views} view of the scan, and {rule}: give the scan more views"
 
 
 def _relaxed(settings: Mapping[str, Any]) -> str:

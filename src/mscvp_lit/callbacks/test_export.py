@@ -45,6 +45,14 @@ from mscvp_lit.export import (
 UNSEEN_WARNING = 0.5
 
 
+def _limits_batches(limit: object) -> bool:
+    """Whether Lightning's ``limit_test_batches`` value stops a test early: a batch count (int), or a
+    fraction below 1."""
+    if isinstance(limit, bool):
+        return False
+    return isinstance(limit, int) or (isinstance(limit, float) and limit < 1.0)
+
+
 class TestTimeExport(L.Callback):
     """Writes each tested view's files, fuses each scan into ``points/<scan>.ply`` and evaluates the clouds.
 
@@ -137,6 +145,10 @@ class TestTimeExport(L.Callback):
         self.scan_metrics: dict[str, dict[str, Any]] = {}
         self.nonfinite_views: dict[str, list[int]] = {}  # written as 0, not fused
         self.unseen_fractions: dict[str, dict[int, float]] = {}
+        # views the test set has but the test loop did not reach (trainer.limit_test_batches), per scan
+        self.untested_views: dict[str, list[int]] = {}
+        self.test_batch_limit: int | float | None = None  # the trainer's limit_test_batches
+        self.test_batch_size = 0  # the most samples a test batch held (on one process)
 
     @staticmethod
     def _test_dataset(trainer: L.Trainer) -> Any:
@@ -185,6 +197,7 @@ class TestTimeExport(L.Callback):
     ) -> None:
         for scan in {str(s) for s in batch["scan"]}:
             self._expect(scan)
+        self.test_batch_size = max(self.test_batch_size, len(batch["scan"]))
         records = self._gather(trainer, records_from_batch(outputs, batch, keep_levels=self._figure_views))
         if not trainer.is_global_zero:
             return
@@ -210,12 +223,17 @@ class TestTimeExport(L.Callback):
 
     def on_test_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         summary: dict[str, float] = {}
+        self.test_batch_limit = getattr(trainer, "limit_test_batches", None)
         if trainer.is_global_zero:
             for scan in sorted(set(self._seen) - self._finished):
                 missing = sorted(self._expected[scan] - self._seen[scan])
                 if missing:
+                    self.untested_views[scan] = missing
+                    cut = f"; trainer.limit_test_batches={self.test_batch_limit} ended the test"
                     warnings.warn(
-                        f"{scan}: fusing without views {missing} (not in the test output)", stacklevel=2
+                        f"{scan}: fusing without views {missing} (not in the test output"
+                        f"{cut if _limits_batches(self.test_batch_limit) else ''})",
+                        stacklevel=2,
                     )
                 self._finish_scan(pl_module, scan)
             summary = summarize(self.scan_metrics)
