@@ -242,6 +242,35 @@ def test_a_text_file_as_checkpoint_is_named(tmp_path: Path, content: str) -> Non
         read_checkpoint(path)
 
 
+def test_a_folder_as_ckpt_path_lists_its_checkpoints(tmp_path: Path) -> None:
+    run = tmp_path / "old_run"
+    (run / "checkpoints").mkdir(parents=True)
+    for name in ("last.ckpt", "epoch=0-step=4.ckpt"):
+        (run / "checkpoints" / name).write_bytes(b"")
+    (run / "exported.ckpt").write_bytes(b"")
+    message = _config_error(["debug=smoke", f"ckpt_path={run}"], tmp_path)
+    listed = ", ".join(str(p) for p in sorted(run.glob("**/*.ckpt")))
+    assert f"ckpt_path={run} is a folder, not a checkpoint file: it holds {listed}" in message
+    assert f"(pick one, e.g. ckpt_path={run / 'checkpoints' / 'last.ckpt'})" in message
+    with pytest.raises(CheckpointError, match=r"init_from=.* is a folder, not a checkpoint file: it holds"):
+        read_checkpoint(run, key="init_from")
+    (tmp_path / "empty").mkdir()
+    message = _config_error(["debug=smoke", f"ckpt_path={tmp_path / 'empty'}"], tmp_path)
+    assert "is a folder, not a checkpoint file, and holds no *.ckpt file" in message
+    assert "ckpt_path=<run>/checkpoints/last.ckpt" in message
+
+
+def test_too_few_views_per_sample_names_the_key_and_the_minimum(tmp_path: Path) -> None:
+    from mscvp_lit.data import DTUDataModule
+
+    message = _config_error(["debug=smoke", "data.test_views=1"], tmp_path)
+    assert "data.test_views=1 is too few" in message and "data.test_views must be an integer >= 2" in message
+    with pytest.raises(
+        ValueError, match=r"data\.train_views=0 is too few: .* >= 2 \(e\.g\. data\.train_views=2\)"
+    ):
+        DTUDataModule(train_views=0)
+
+
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
@@ -375,6 +404,16 @@ def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
     assert len(warnings) == 1 and warnings[0].startswith("points/scan1.ply has 0 points")
     assert "conf_threshold=0.9, min_views=3" in warnings[0]
     assert "fusion_overrides='{conf_threshold: 0.45, min_views: 2}'" in warnings[0]
+    assert "data.test_views" not in warnings[0]  # views per sample do not limit the fused views
+    # a test set with fewer views than min_views needs: lower min_views (no view was left untested)
+    few = SimpleNamespace(scan_metrics={"scan3": {"num_points": 0, "num_views": 3}}, fusion=fusion)
+    (warning,) = empty_cloud_warnings([few])
+    assert (
+        "the test set has 3 view(s) of the scan, and the fusion keeps a pixel only where min_views=3"
+        in warning
+    )
+    assert "callbacks.test_export.fusion_overrides='{min_views: 2}'" in warning
+    assert "limit_test_batches" not in warning and "data.test_views" not in warning
     payload = {
         "experiment": "x",
         "metrics": {"test/mae": 1.5},

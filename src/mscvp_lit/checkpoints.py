@@ -46,13 +46,49 @@ def _convert_hint(path: Path, variant: str) -> str:
     )
 
 
-def read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
+CHECKPOINTS_SHOWN = 8
+"""How many checkpoint files a message about a folder lists."""
+
+
+def checkpoints_in(folder: Path) -> list[Path]:
+    """The ``*.ckpt`` files in ``folder`` and in its ``checkpoints/`` sub-folder (a run folder's), sorted."""
+    found = [*folder.glob("*.ckpt"), *(folder / "checkpoints").glob("*.ckpt")]
+    return sorted(path for path in found if path.is_file())
+
+
+def checkpoint_folder_problem(key: str, folder: str | os.PathLike[str]) -> str:
+    """What to say when the config key ``key`` (``ckpt_path``, ``init_from``) names a folder instead of
+    a checkpoint file: the checkpoints found in it (:func:`checkpoints_in`) and one to use
+    (``last.ckpt``, else the newest)."""
+    path = Path(folder).expanduser()
+    found = checkpoints_in(path)
+    if not found:
+        return (
+            f"{key}={folder} is a folder, not a checkpoint file, and holds no *.ckpt file (looked in it "
+            f"and in its checkpoints/ sub-folder): give a checkpoint file, e.g. {key}=<run>/checkpoints/last.ckpt"
+        )
+    last = [p for p in found if p.name == "last.ckpt"]
+    suggested = last[0] if last else max(found, key=lambda p: p.stat().st_mtime)
+    shown = ", ".join(str(p) for p in found[:CHECKPOINTS_SHOWN])
+    if len(found) > CHECKPOINTS_SHOWN:
+        shown += f" and {len(found) - CHECKPOINTS_SHOWN} more"
+    return (
+        f"{key}={folder} is a folder, not a checkpoint file: it holds {shown} (pick one, e.g. "
+        f"{key}={suggested})"
+    )
+
+
+def read_checkpoint(path: str | os.PathLike[str], key: str = "checkpoint") -> dict[str, Any]:
     """Load a Lightning checkpoint of this project safely (``weights_only``) on the CPU.
 
+    Args:
+        key: the config key that names ``path`` (``ckpt_path``, ``init_from``), for the folder message.
     Raises:
-        CheckpointError: missing, empty, corrupt, not a Lightning checkpoint, or an official one.
+        CheckpointError: missing, a folder, empty, corrupt, not a Lightning checkpoint, or an official one.
     """
     path = Path(path)
+    if path.is_dir():
+        raise CheckpointError(checkpoint_folder_problem(key, path))
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist (or is not a file)")
     if path.stat().st_size == 0:
@@ -144,7 +180,7 @@ def check_checkpoint(
         The checkpoint dict.
     """
     path = Path(path)
-    data = read_checkpoint(path)
+    data = read_checkpoint(path, key)
     recorded = (data.get("hyper_parameters") or {}).get("net_config")
     if recorded and net_choice and recorded != net_choice:
         raise CheckpointError(

@@ -56,7 +56,11 @@ def validate_config(cfg: DictConfig) -> None:
     if not cfg.get("train") and not cfg.get("test"):
         problems.append("train=false and test=false: nothing to do")
     ckpt = cfg.get("ckpt_path")
-    if ckpt is not None and not Path(str(ckpt)).expanduser().is_file():
+    if ckpt is not None and Path(str(ckpt)).expanduser().is_dir():
+        from mscvp_lit.checkpoints import checkpoint_folder_problem
+
+        problems.append(checkpoint_folder_problem("ckpt_path", str(ckpt)))
+    elif ckpt is not None and not Path(str(ckpt)).expanduser().is_file():
         problems.append(f"ckpt_path={ckpt} is not a file")
     accelerator = str(_get(cfg, "trainer.accelerator") or "").lower()
     if accelerator in ("gpu", "cuda"):

@@ -6,6 +6,9 @@ join the name, e.g. ``scan24_cvp_conf_threshold0.5.ply``, and an existing cloud 
 that are not finite are ``null``). Scans are read, fused and evaluated by :mod:`mscvp_lit.export`, as in
 the test loop. The options that override a setting come from the settings dataclasses
 (:func:`mscvp_lit.fusion.presets.setting_flags`).
+
+Exit status: 0 when every cloud has points; 3 when a cloud has none (it is still written and reported,
+with a warning on stderr naming the likely cause and the option to change); 2 on an error.
 """
 
 from __future__ import annotations
@@ -28,7 +31,17 @@ from mscvp_lit.export import (
 )
 from mscvp_lit.export.summary import finite_or_none
 from mscvp_lit.fusion.api import fusion_settings
-from mscvp_lit.fusion.presets import FUSION_PRESETS, setting_flags
+from mscvp_lit.fusion.presets import FUSION_PRESETS, FusionSettings, setting_flags
+from mscvp_lit.run_summary import fewest_agreeing_views
+
+EMPTY_CLOUD_STATUS = 3
+"""The exit status when a fused cloud has no point."""
+
+EPILOG = (
+    "exit status: 0 when every cloud has points; 3 when a cloud has 0 points (it is still written and "
+    "reported, and a warning on stderr names the likely cause: too few views for --min-views, or a "
+    "confidence below --conf-threshold); 2 on an error"
+)
 
 
 def cloud_name(scan: str, preset: str, overrides: dict[str, object]) -> str:
@@ -36,8 +49,50 @@ def cloud_name(scan: str, preset: str, overrides: dict[str, object]) -> str:
     return "_".join([scan, preset] + [f"{k}{v}" for k, v in sorted(overrides.items()) if v is not None])
 
 
+def empty_cloud_warning(scan: str, preset: str, settings: FusionSettings, num_views: int) -> str:
+    """The warning for a scan that fused no point: which setting most likely removed every pixel."""
+    values = settings.as_kwargs()
+    needed = fewest_agreeing_views(values)
+    head = f"warning: {scan}: the fused cloud has 0 points (--preset {preset}, {num_views} view(s)): "
+    if needed is not None and num_views - 1 < needed:
+        fix = f"--min-views {num_views - 1}" if num_views >= 2 else "a test run with more views"
+        return (
+            head + f"a pixel is kept only where min_views={needed} other views agree, and the run holds "
+            f"{num_views} view(s) of the scan (the test run's trainer.limit_test_batches may have cut "
+            f"them): pass {fix}, or test more views"
+        )
+    conf = values.get("conf_threshold")
+    lower = f"--conf-threshold {round(conf / 2, 3)}" if isinstance(conf, float | int) else "looser thresholds"
+    return (
+        head + "no pixel passed the checks, likely a low confidence (an untrained or short-trained "
+        f"network): pass e.g. {lower}"
+    )
+
+
+def _checked_scans(run_dir: Path, asked: Sequence[str] | None) -> list[str]:
+    """The scans to fuse: ``asked`` (each must have depth maps in the run), else all of the run's."""
+    if not run_dir.is_dir():
+        raise FileNotFoundError(
+            f"--run-dir {run_dir} does not exist: give the output folder of a test run (it holds depth/, "
+            "confidence/ and cams/)"
+        )
+    available = run_scans(run_dir)
+    if not asked:
+        return available
+    unknown = [scan for scan in asked if scan not in available]
+    if unknown:
+        listed = ", ".join(available) if available else "none"
+        raise ValueError(
+            f"--scans {' '.join(unknown)}: no depth maps of {'that scan' if len(unknown) == 1 else 'those scans'} "
+            f"in {run_dir / 'depth'}; the run holds: {listed} (pass those, or leave --scans out to fuse all)"
+        )
+    return list(asked)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m mscvp_lit.export", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m mscvp_lit.export", description=__doc__.split("\n")[0], epilog=EPILOG
+    )
     parser.add_argument(
         "--run-dir", required=True, help="test run output folder (depth/, confidence/, cams/)"
     )
@@ -52,10 +107,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     args = parser.parse_args(argv)
     overrides = {name: getattr(args, name) for name in flags}
+    empty = []
     try:
         fusion = ScanFusion(args.preset, fusion_settings(args.preset, **overrides))
         evaluator = DTUEvaluator(Path(args.dtu_gt)) if args.dtu_gt else None
-        scans = args.scans or run_scans(args.run_dir)
+        scans = _checked_scans(Path(args.run_dir), args.scans)
         out = RunLayout(Path(args.out or args.run_dir))
         plys = {scan: out.points(cloud_name(scan, args.preset, overrides)) for scan in scans}
         existing = [str(p) for p in plys.values() if p.exists()]
@@ -77,10 +133,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 **metrics,
             }
             print(json.dumps(finite_or_none(report), allow_nan=False))
+            if report["num_points"] == 0:
+                warning = empty_cloud_warning(scan, args.preset, fusion.settings, report["num_views"])
+                print(warning, file=sys.stderr)
+                empty.append(scan)
     except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    return 0
+    return EMPTY_CLOUD_STATUS if empty else 0
 
 
 if __name__ == "__main__":

@@ -60,6 +60,8 @@ class RunLayout:
     def scans(self) -> list[str]:
         """Scans with depth maps."""
         depth_root = self.root / "depth"
+        if not self.root.is_dir():
+            raise FileNotFoundError(f"{self.root}: the run folder does not exist")
         if not depth_root.is_dir():
             raise FileNotFoundError(f"{depth_root}: no depth maps in this run folder")
         return sorted(p.name for p in depth_root.iterdir() if p.is_dir())
