@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 
 from mscvp_lit.visualization import (
+    ERROR_PERCENTILE,
+    colorize,
     colorize_confidence,
     colorize_depth,
     colorize_error,
     depth_range_figure,
+    error_scale,
     write_png,
 )
 
@@ -94,3 +97,64 @@ def test_preview_panel_is_at_least_320_wide_over_its_colour_bar() -> None:
     assert (np.abs(bar[-1].astype(int) - colorize_depth(np.array([[900.0]]), 500, 900)[0, 0]) <= 2).all()
     wide = np.zeros((10, 400, 3), np.uint8)
     assert preview_panel(wide, 0, 1, cv2.COLORMAP_JET, "e").shape[1] == 400  # never shrunk
+
+
+def _ramp_error_view() -> tuple[np.ndarray, np.ndarray]:
+    """(prediction, GT) [48, 64] on DTU's depth range: errors rising from 0 to 60 mm across the columns,
+    no ground truth in the top 5 rows."""
+    gt = np.full((48, 64), 700.0, np.float32)
+    gt[:5] = 0
+    error = np.tile(np.linspace(0.0, 60.0, 64, dtype=np.float32), (48, 1))
+    return gt + error, gt
+
+
+def test_error_preview_scale_shows_the_structure_of_the_errors(tmp_path: Path) -> None:
+    """The written error preview must not saturate at 2 % of the depth range (12.8 mm on DTU's 425-1065 mm,
+    where most of these 0-60 mm errors would all be dark red): its scale ends at the 95th percentile."""
+    from mscvp_lit.export import RunLayout, ViewFiles, ViewRecord
+
+    depth, gt = _ramp_error_view()
+    image = np.zeros((48, 64, 3), np.uint8)
+    record = ViewRecord(
+        "scan1", 0, depth, np.ones_like(depth), image, np.eye(3), np.eye(4), 425.0, 1065.0, gt
+    )
+    layout = RunLayout(tmp_path)
+    ViewFiles(maps=False, cameras=False, images=False).write(layout, record)
+    panel = cv2.cvtColor(cv2.imread(str(layout.preview("scan1", 0, "error"))), cv2.COLOR_BGR2RGB)
+    factor = panel.shape[1] // 64
+    error_map = panel[: 48 * factor : factor, ::factor][5:]  # one pixel per map pixel, GT rows only
+    top = colorize(np.array([[1.0]]), 0.0, 1.0, colormap=cv2.COLORMAP_JET)[0, 0]
+    saturated = np.all(error_map == top, axis=-1).mean()
+    assert saturated < 0.1, saturated
+    assert len({tuple(c) for c in error_map.reshape(-1, 3)}) > 30  # a ramp of colours, not one red
+
+
+def test_error_scale_is_a_robust_percentile_or_the_fixed_clip() -> None:
+    depth, gt = _ramp_error_view()
+    mask = gt > 0
+    vmax, how = error_scale(depth, gt, mask)
+    assert vmax == pytest.approx(np.percentile(np.abs(depth - gt)[mask], ERROR_PERCENTILE))
+    assert 50.0 < vmax < 60.0 and how == "clip: 95th percentile"
+    depth[10, 10] = 1e6  # one outlier does not move the scale
+    assert error_scale(depth, gt, mask)[0] == pytest.approx(vmax, rel=1e-3)
+    assert error_scale(depth, gt, mask, vmax=5.0) == (5.0, "fixed clip (error_vmax)")
+    assert error_scale(gt, gt, mask) == (1.0, "clip: 95th percentile")  # no error at all
+    with pytest.raises(ValueError, match=r"error_vmax=0\.0: .* must be > 0 .* or null"):
+        error_scale(depth, gt, mask, vmax=0.0)
+
+
+def test_error_bar_has_a_unit_a_clipping_mark_and_a_key_for_black_pixels() -> None:
+    from mscvp_lit.visualization import bar_labels, colour_bar, error_panel
+
+    assert bar_labels(0.0, 42.125, "mm", clipped=True) == ("0 mm", ">= 42.12 mm")
+    assert bar_labels(500.0, 900.0) == ("500", "900")
+    depth, gt = _ramp_error_view()
+    panel = error_panel(depth, gt, gt > 0)
+    plain = colour_bar(320, 0.0, 1.0, cv2.COLORMAP_JET, "x")
+    assert panel.shape == (48 * 5 + plain.shape[0] + 22, 320, 3)  # a key row under the bar
+    assert (panel[5:25, :] == 0).all()  # no GT (top rows): black
+    key = panel[-22:]
+    assert (key[6:16, 2:12] == 0).all()  # the black square of the key
+    assert (key[:, 14:] < 128).any() and (key[:, -100:] < 128).any()  # its text, and the scale note
+    label_row = panel[-44:-22]
+    assert (label_row[:, -80:] < 128).any()  # ">= X mm" at the top end

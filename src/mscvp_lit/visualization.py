@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -60,24 +61,88 @@ def colorize_error(depth: np.ndarray, depth_gt: np.ndarray, mask: np.ndarray, vm
     return colorize(error, 0.0, vmax, valid=np.asarray(mask, bool), colormap=cv2.COLORMAP_JET)
 
 
+ERROR_PERCENTILE = 95.0
+"""The error preview's colour scale ends at this percentile of the view's errors (unless fixed)."""
+
+
+def error_scale(
+    depth: np.ndarray, depth_gt: np.ndarray, mask: np.ndarray, vmax: float | None = None
+) -> tuple[float, str]:
+    """(colour-scale maximum, how it was chosen) of a view's error preview: ``vmax`` where given (a
+    fixed clip, the same for every view), else the :data:`ERROR_PERCENTILE` th percentile of the absolute
+    errors where ``mask`` is true, so that the map shows where a view is worse than its typical error;
+    the largest error where that percentile is 0, and 1 where there is no error at all."""
+    if vmax is not None:
+        if not vmax > 0:
+            raise ValueError(
+                f"error_vmax={vmax}: the error preview's colour-scale maximum must be > 0 (depth units, mm "
+                "on DTU), or null for the 95th percentile of each view's errors"
+            )
+        return float(vmax), "fixed clip (error_vmax)"
+    error = np.abs(np.asarray(depth, np.float64) - np.asarray(depth_gt, np.float64))
+    values = error[np.asarray(mask, bool) & np.isfinite(error)]
+    how = f"clip: {ERROR_PERCENTILE:g}th percentile"
+    if values.size == 0:
+        return 1.0, how
+    top = float(np.percentile(values, ERROR_PERCENTILE))
+    if top <= 0.0:
+        top = float(values.max())
+    return (top if top > 0.0 else 1.0), how
+
+
 PREVIEW_MIN_WIDTH = 320
 _BAR_HEIGHT = 14
 _LABEL_HEIGHT = 22
+_SWATCH = 10  # side of the invalid-pixel key's square
 
 
-def colour_bar(width: int, vmin: float, vmax: float, colormap: int, label: str) -> np.ndarray:
-    """A horizontal colour bar [_BAR_HEIGHT + _LABEL_HEIGHT, width, 3] (RGB uint8) from ``vmin`` (left)
-    to ``vmax`` (right), with both values and ``label`` written under it."""
+def bar_labels(vmin: float, vmax: float, unit: str = "", clipped: bool = False) -> tuple[str, str]:
+    """The texts at the left and right ends of a colour bar: ``"0 mm"``, ``">= 12.5 mm"`` (``clipped``:
+    larger values get the colour of ``vmax``)."""
+    suffix = f" {unit}" if unit else ""
+    return f"{vmin:.4g}{suffix}", f"{'>= ' if clipped else ''}{vmax:.4g}{suffix}"
+
+
+def colour_bar(
+    width: int,
+    vmin: float,
+    vmax: float,
+    colormap: int,
+    label: str,
+    *,
+    unit: str = "",
+    clipped: bool = False,
+    invalid_key: str | None = None,
+    note: str | None = None,
+) -> np.ndarray:
+    """A horizontal colour bar (RGB uint8, ``width`` wide) from ``vmin`` (left) to ``vmax`` (right), with
+    both values (:func:`bar_labels`, in ``unit``) and ``label`` written under it: [_BAR_HEIGHT +
+    _LABEL_HEIGHT, width, 3]. ``invalid_key`` (what black pixels mean) and ``note`` (e.g. how the scale
+    was chosen) add a key row of _LABEL_HEIGHT: a black square with ``invalid_key`` on the left, ``note``
+    on the right."""
     ramp = np.tile(np.linspace(0.0, 1.0, width), (_BAR_HEIGHT, 1))
     bar = colorize(ramp, 0.0, 1.0, colormap=colormap)
     text = np.full((_LABEL_HEIGHT, width, 3), 255, np.uint8)
-    low, high = f"{vmin:.4g}", f"{vmax:.4g}"
+    low, high = bar_labels(vmin, vmax, unit, clipped)
     _put_text(text, low, (2, 15), 0.4)
-    (label_w, _), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)
-    (high_w, _), _ = cv2.getTextSize(high, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)
-    _put_text(text, label, (max((width - label_w) // 2, 0), 15), 0.4)
-    _put_text(text, high, (max(width - high_w - 2, 0), 15), 0.4)
-    return np.concatenate([bar, text], axis=0)
+    _put_text(text, label, (max((width - _text_width(label)) // 2, 0), 15), 0.4)
+    _put_text(text, high, (max(width - _text_width(high) - 2, 0), 15), 0.4)
+    rows = [bar, text]
+    if invalid_key is not None or note is not None:
+        key = np.full((_LABEL_HEIGHT, width, 3), 255, np.uint8)
+        if invalid_key is not None:
+            top = (_LABEL_HEIGHT - _SWATCH) // 2
+            key[top : top + _SWATCH, 2 : 2 + _SWATCH] = 0
+            _put_text(key, invalid_key, (2 + _SWATCH + 4, 15), 0.4)
+        if note is not None:
+            _put_text(key, note, (max(width - _text_width(note) - 2, 0), 15), 0.4)
+        rows.append(key)
+    return np.concatenate(rows, axis=0)
+
+
+def _text_width(text: str, scale: float = 0.4) -> int:
+    (width, _), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    return int(width)
 
 
 def preview_panel(
@@ -87,12 +152,41 @@ def preview_panel(
     colormap: int,
     label: str,
     min_width: int = PREVIEW_MIN_WIDTH,
+    **bar: Any,
 ) -> np.ndarray:
     """A colourised map [H,W,3] enlarged by a whole factor (nearest, pixels stay visible) to at least
-    ``min_width`` wide, over its colour bar: RGB uint8 [k*H + 36, k*W, 3]."""
+    ``min_width`` wide, over its colour bar (``bar``: the keywords of :func:`colour_bar`): RGB uint8
+    [k*H + 36 (+ 22 with a key row), k*W, 3]."""
     factor = max(1, -(-min_width // rgb.shape[1]))
     big = np.repeat(np.repeat(rgb, factor, axis=0), factor, axis=1)
-    return np.concatenate([big, colour_bar(big.shape[1], vmin, vmax, colormap, label)], axis=0)
+    return np.concatenate([big, colour_bar(big.shape[1], vmin, vmax, colormap, label, **bar)], axis=0)
+
+
+def error_panel(
+    depth: np.ndarray,
+    depth_gt: np.ndarray,
+    mask: np.ndarray,
+    vmax: float | None = None,
+    unit: str = "mm",
+    min_width: int = PREVIEW_MIN_WIDTH,
+) -> np.ndarray:
+    """The error preview of a view: |depth - depth_gt| where ``mask`` is true, coloured (jet) from 0 to
+    the :func:`error_scale` maximum, larger errors in its colour; over a bar in ``unit`` that reads
+    ``>= <max>`` at its top, says how the scale was chosen and keys the black pixels (no ground truth)."""
+    top, how = error_scale(depth, depth_gt, mask, vmax)
+    rgb = colorize_error(depth, depth_gt, mask, top)
+    return preview_panel(
+        rgb,
+        0.0,
+        top,
+        cv2.COLORMAP_JET,
+        "|depth error|",
+        min_width,
+        unit=unit,
+        clipped=True,
+        invalid_key="no ground truth",
+        note=how,
+    )
 
 
 def write_png(path: str | Path, rgb: np.ndarray) -> Path:

@@ -14,14 +14,20 @@ from torch import Tensor
 from mscvp_lit.visualization import (
     colorize_confidence,
     colorize_depth,
-    colorize_error,
     depth_range_figure,
+    error_panel,
     preview_panel,
 )
 
 
 def _numpy(value: Tensor) -> np.ndarray:
     return value.detach().float().cpu().numpy()
+
+
+def _pad_bottom(panel: np.ndarray, height: int) -> np.ndarray:
+    """``panel`` [h, w, 3] with white rows below it up to ``height``."""
+    pad = np.full((height - panel.shape[0], panel.shape[1], 3), 255, np.uint8)
+    return np.concatenate([panel, pad], axis=0)
 
 
 def view_previews(
@@ -42,13 +48,13 @@ def view_previews(
     ]
     if depth_gt is not None:
         valid = (depth_gt > 0) if mask is None else (mask & (depth_gt > 0))
-        vmax = error_vmax or 0.02 * (depth_max - depth_min)
-        error = colorize_error(depth, depth_gt, valid, vmax)
-        panels.append(preview_panel(error, 0.0, vmax, cv2.COLORMAP_JET, "|depth error|"))
+        panels.append(error_panel(depth, depth_gt, valid, error_vmax))
     panels.append(
         preview_panel(colorize_confidence(confidence), 0.0, 1.0, cv2.COLORMAP_INFERNO, "confidence")
     )
-    gap = np.full((panels[0].shape[0], 4, 3), 255, np.uint8)
+    height = max(panel.shape[0] for panel in panels)  # the error panel's bar has a key row
+    panels = [_pad_bottom(panel, height) for panel in panels]
+    gap = np.full((height, 4, 3), 255, np.uint8)
     joined = [part for panel in panels for part in (panel, gap)][:-1]
     return np.concatenate(joined, axis=1)
 
@@ -62,7 +68,8 @@ class ValidationPreviews(L.Callback):
     Args:
         num_views: views logged per pass (the first ones of the validation set; 0 disables).
         every_n_passes: log every n-th validation pass (the sanity check is never logged).
-        error_vmax: colour-scale maximum of the error preview, in depth units (None: 2 % of the range).
+        error_vmax: colour-scale maximum of the error preview, in depth units (None: the 95th percentile
+            of the view's errors, :func:`~mscvp_lit.visualization.error_scale`).
     """
 
     def __init__(self, num_views: int = 4, every_n_passes: int = 1, error_vmax: float | None = None) -> None:

@@ -15,8 +15,8 @@ from mscvp_lit.formats import CameraFile, write_cam_file, write_image, write_pai
 from mscvp_lit.visualization import (
     colorize_confidence,
     colorize_depth,
-    colorize_error,
     depth_range_figure,
+    error_panel,
     preview_panel,
     write_png,
 )
@@ -31,8 +31,8 @@ class ViewFiles:
     maps: PFM depth / confidence. cameras: camera files and each scan's pair list (scores 0), and
     images: reference images, which ``python -m mscvp_lit.export --run-dir`` needs to fuse again.
     previews: colourised PNGs. range_row_fraction: the image row of the range figure (fraction of the
-    height). error_vmax: colour-scale maximum of the error preview (scene units; None: 2 % of the depth
-    range).
+    height). error_vmax: colour-scale maximum of the error preview (scene units, mm on DTU; None: the
+    95th percentile of the view's errors, :func:`~mscvp_lit.visualization.error_scale`).
     """
 
     maps: bool = True
@@ -73,12 +73,8 @@ class ViewFiles:
                 preview_panel(confidence, 0.0, 1.0, cv2.COLORMAP_INFERNO, "confidence"),
             )
             if record.depth_gt is not None and (record.depth_gt > 0).any():
-                vmax = self.error_vmax or 0.02 * (high - low)
-                error = colorize_error(record.depth, record.depth_gt, record.depth_gt > 0, vmax)
-                write_png(
-                    layout.preview(scan, view, "error"),
-                    preview_panel(error, 0.0, vmax, cv2.COLORMAP_JET, "|depth error|"),
-                )
+                panel = error_panel(record.depth, record.depth_gt, record.depth_gt > 0, self.error_vmax)
+                write_png(layout.preview(scan, view, "error"), panel)
         if not record.levels:
             return None
         figure = depth_range_figure(
