@@ -3,7 +3,8 @@
 Every record runs in a fresh subprocess so that its peak memory (RSS on CPU, allocated bytes on CUDA)
 belongs to that measurement alone. The parent collects the records, writes them atomically to
 ``--out`` and prints a table. The exit status is 1 when a record failed (it is still written, with
-``status: "failed"`` and the error), 0 otherwise, also when ``--only`` matches nothing.
+``status: "failed"`` and the error), 0 otherwise, also when ``--only`` matches nothing or a record was
+skipped (``status: "skipped"`` with the reason in ``skipped``, e.g. bf16 on a CPU that emulates it).
 """
 
 from __future__ import annotations
@@ -21,8 +22,9 @@ from typing import Any
 import torch
 
 from bench.forward import RunOptions
+from bench.precision import RecordSkipped
 from bench.registry import Record, find_record, select_records
-from bench.report import format_table, read_records, validate_record, write_records
+from bench.report import format_profile, format_table, read_records, validate_record, write_records
 
 # the checkout holding bench/, src/ and conf/
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,6 +47,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep the records already in --out, replacing those measured again (same name)",
     )
     parser.add_argument("--list", action="store_true", help="print the selected record names and exit")
+    parser.add_argument(
+        "--profile",
+        action="store_true",
+        help="records that support it (reconstruct_view_*) add a per-stage profile, printed as a table",
+    )
     parser.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--worker-out", type=Path, default=None, help=argparse.SUPPRESS)
     return parser
@@ -88,6 +95,10 @@ def environment_fields(device: str) -> dict[str, Any]:
     return fields
 
 
+def run_options(args: argparse.Namespace) -> RunOptions:
+    return RunOptions(device=args.device, repeat=args.repeat, seed=args.seed, profile=args.profile)
+
+
 def run_in_this_process(record: Record, options: RunOptions) -> dict[str, Any]:
     """Measure ``record`` here and return its complete, validated entry."""
     if options.device == "cuda" and not torch.cuda.is_available():
@@ -113,9 +124,23 @@ def failed_entry(record: Record, options: RunOptions, error: str) -> dict[str, A
     }
 
 
+def skipped_entry(record: Record, options: RunOptions, reason: str) -> dict[str, Any]:
+    """A record that was not measured here, with the reason (``skipped``) instead of numbers."""
+    return {
+        "name": record.name,
+        "status": "skipped",
+        "skipped": reason,
+        "seconds": None,
+        "peak_mem_bytes": None,
+        "flops": None,
+        "dtype": record.dtype,
+        **environment_fields(options.device),
+    }
+
+
 def run_in_subprocess(record: Record, args: argparse.Namespace) -> dict[str, Any]:
     """Measure ``record`` in a fresh interpreter; a crash, a timeout or bad output gives a failed entry."""
-    options = RunOptions(device=args.device, repeat=args.repeat, seed=args.seed)
+    options = run_options(args)
     fd, tmp = tempfile.mkstemp(prefix=f"bench-{record.name}-", suffix=".json")
     os.close(fd)
     command = [
@@ -124,6 +149,8 @@ def run_in_subprocess(record: Record, args: argparse.Namespace) -> dict[str, Any
     ]  # fmt: skip
     if args.threads is not None:
         command += ["--threads", str(args.threads)]
+    if args.profile:
+        command.append("--profile")
     try:
         # ``bench`` is importable from the checkout root whatever the caller's working directory
         pythonpath = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
@@ -140,7 +167,7 @@ def run_in_subprocess(record: Record, args: argparse.Namespace) -> dict[str, Any
         if not text.strip():
             return failed_entry(record, options, "worker wrote no record")
         entry = json.loads(text)
-        if entry.get("status") != "ok":
+        if entry.get("status") == "failed":
             sys.stderr.write(completed.stderr[-4000:])  # the worker's traceback
         return entry
     except json.JSONDecodeError as err:
@@ -156,9 +183,11 @@ def worker_main(args: argparse.Namespace) -> int:
     if args.threads is not None:
         torch.set_num_threads(args.threads)
     record = find_record(args.worker)
-    options = RunOptions(device=args.device, repeat=args.repeat, seed=args.seed)
+    options = run_options(args)
     try:
         entry = run_in_this_process(record, options)
+    except RecordSkipped as skip:
+        entry = skipped_entry(record, options, skip.reason)
     except Exception as err:
         traceback.print_exc()
         entry = failed_entry(record, options, f"{type(err).__name__}: {err}")
@@ -197,11 +226,16 @@ def main(argv: list[str] | None = None) -> int:
         results.append(entry)
         seconds = entry.get("seconds")
         summary = f"{seconds:.3f} s" if isinstance(seconds, (int, float)) else entry.get("error")
+        if entry["status"] == "skipped":
+            summary = entry["skipped"]
         print(f"[bench] {record.name}: {entry['status']} ({summary})", file=sys.stderr, flush=True)
         # keep what is done so far if a later record takes the machine down
         write_records(args.out, kept + results)
     path = write_records(args.out, kept + results)
     if results:
         print(format_table(results))
+    for entry in results:
+        if entry.get("profile"):
+            print(f"\n{entry['name']}: per-stage profile\n{format_profile(entry)}")
     print(f"wrote {len(results)} record(s) to {path}")
-    return 1 if any(r["status"] != "ok" for r in results) else 0
+    return 1 if any(r["status"] == "failed" for r in results) else 0

@@ -19,6 +19,7 @@ from bench.measure import (
     measure_runs,
     start_memory_window,
 )
+from bench.precision import bf16_emulation, require_native, skipped_variant
 from bench.targets import ForwardTarget, build_target
 from mscvp_lit.models.components.features import image_pyramid
 from mscvp_lit.models.network import PyramidMVSNet
@@ -52,6 +53,8 @@ class RunOptions:
     device: str = "cpu"
     repeat: int = 1
     seed: int = 0
+    # records that can (``reconstruct_view_*``) add a per-stage profile from more runs after the timed ones
+    profile: bool = False
 
 
 def feature_stage(
@@ -119,9 +122,11 @@ def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, An
     (``network_*``: bands of ``max_feature_pixels``, its memory format, fp32 or bf16 inference dtype).
 
     ``seconds``, ``flops`` and ``flops_per_s`` are those of fp32 NCHW; ``variants`` holds every variant
-    with its own peak memory; ``peak_mem_bytes`` is the largest of them.
+    with its own peak memory; ``peak_mem_bytes`` is the largest of them. Where bf16 is emulated the bf16
+    variants are skipped (``{"skipped": reason}``).
     """
     device = torch.device(options.device)
+    emulated = bf16_emulation(device)
     torch.manual_seed(options.seed)
     target = build_target(spec.mode, spec.views, spec.levels)
     if target.feature is None:
@@ -132,19 +137,25 @@ def run_feature_variants(spec: ForwardSpec, options: RunOptions) -> dict[str, An
     nchw = target.feature.to(device).eval()
     nhwc = copy.deepcopy(nchw).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     baseline = start_memory_window(device)
-    variants = {}
+    variants: dict[str, dict[str, Any]] = {}
     for name, (dtype, channels_last, batched) in FEATURE_VARIANTS.items():
+        if dtype == torch.bfloat16 and emulated:
+            variants[name] = skipped_variant(emulated)
+            continue
         module = nhwc if channels_last else nchw
         variants[name] = feature_stage(
             module, batch, spec.levels, device, dtype, options.repeat, spec.warmup, channels_last, batched
         )
     net = pyramid_network(target.module).to(device).eval()
     for name, dtype in NETWORK_FEATURE_VARIANTS.items():
+        if dtype == torch.bfloat16 and emulated:
+            variants[name] = skipped_variant(emulated)
+            continue
         with inference_dtype(net, dtype):
             variants[name] = network_feature_stage(
                 net, batch, spec.levels, device, options.repeat, spec.warmup
             )
-    peak = max(v["peak_mem_bytes"] for v in variants.values())
+    peak = max(v["peak_mem_bytes"] for v in variants.values() if "skipped" not in v)
     peak_kind = "cuda" if device.type == "cuda" else "rss"
     fp32 = variants["fp32_nchw"]
     return {
@@ -206,10 +217,12 @@ def run_forward(spec: ForwardSpec, options: RunOptions) -> dict[str, Any]:
     """Measure ``spec`` and return the record fields (without the name).
 
     A reduced ``dtype`` runs through the network's own ``inference_dtype`` option (autocast around the
-    learned layers, geometry and softmax in float32), as ``model.net.inference_dtype`` would.
+    learned layers, geometry and softmax in float32), as ``model.net.inference_dtype`` would. bf16 on a
+    device that emulates it raises :class:`~bench.precision.RecordSkipped`.
     """
     device = torch.device(options.device)
     dtype = DTYPES[spec.dtype]
+    require_native(dtype, device)
     torch.manual_seed(options.seed)
     target: ForwardTarget = build_target(spec.mode, spec.views, spec.levels, spec.net_overrides)
     module = target.module.to(device).eval()

@@ -15,6 +15,7 @@ from bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_for
 from bench.loader import LoaderSpec, run_loader
 from bench.machine import GemmSpec, run_gemm_peak
 from bench.pointclouds import EvalSpec, FusionSpec, run_dtu_eval, run_fusion
+from bench.reconstruct import ReconstructSpec, run_reconstruct_view
 from bench.train import TrainSpec, run_train_step
 
 SELFTEST_PREFIX = "selftest_"
@@ -81,6 +82,11 @@ RECORDS: tuple[Record, ...] = (
         "fusion_1600x1184", lambda options: run_fusion(FusionSpec(1184, 1600, views=6, sources=5), options)
     ),
     Record("dtu_eval", lambda options: run_dtu_eval(EvalSpec(3_000_000, 2_500_000), options), "float64"),
+    # the own-photos path (data=mvsnet_folder): one view's depth map and its share of fusion
+    Record(
+        "reconstruct_view_384x256",
+        lambda options: run_reconstruct_view(ReconstructSpec(256, 384), options),
+    ),
     # tiny versions for the test suite
     Record("selftest_machine_gemm_peak", lambda options: run_gemm_peak(GemmSpec(size=64), options)),
     _forward("selftest_forward_64x48_v3_l3_default", ForwardSpec(48, 64, views=3, levels=3)),
@@ -97,6 +103,10 @@ RECORDS: tuple[Record, ...] = (
         "selftest_fusion_64x48", lambda options: run_fusion(FusionSpec(48, 64, views=4, sources=3), options)
     ),
     Record("selftest_dtu_eval", lambda options: run_dtu_eval(EvalSpec(20_000, 20_000), options), "float64"),
+    Record(
+        "selftest_reconstruct_view_64x48",
+        lambda options: run_reconstruct_view(ReconstructSpec(48, 64, fused_views=4), options),
+    ),
 )
 
 

@@ -22,7 +22,7 @@ REQUIRED_FIELDS: dict[str, tuple[type, ...]] = {
     "torch": (str,),
     "threads": (int,),
 }
-STATUSES = ("ok", "failed")
+STATUSES = ("ok", "failed", "skipped")
 
 
 class RecordError(ValueError):
@@ -40,14 +40,35 @@ def validate_record(record: dict[str, Any]) -> None:
             problems.append(f"'{key}' has type {type(record[key]).__name__}")
     if record.get("status") not in STATUSES:
         problems.append(f"status {record.get('status')!r} is not one of {STATUSES}")
-    if record.get("status") == "ok":
+    status = record.get("status")
+    if status == "ok":
         seconds = record.get("seconds")
         if not isinstance(seconds, (int, float)) or seconds <= 0:
             problems.append(f"an ok record needs seconds > 0, got {seconds!r}")
-    elif not record.get("error"):
+    elif status == "failed" and not record.get("error"):
         problems.append("a failed record needs an 'error' message")
+    elif status == "skipped":
+        if not _is_reason(record.get("skipped")):
+            problems.append("a skipped record needs the reason as a non-empty string 'skipped'")
+        if record.get("seconds") is not None:
+            problems.append("a skipped record has seconds null")
+    for variant, fields in skipped_variants(record).items():
+        if not _is_reason(fields["skipped"]):
+            problems.append(f"variant {variant!r} needs the reason as a non-empty string 'skipped'")
     if problems:
         raise RecordError(f"benchmark record {name}: " + "; ".join(problems))
+
+
+def _is_reason(value: object) -> bool:
+    return isinstance(value, str) and bool(value.strip())
+
+
+def skipped_variants(record: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The entries of the record's ``variants`` that were not measured (they carry ``skipped``)."""
+    variants = record.get("variants")
+    if not isinstance(variants, dict):
+        return {}
+    return {k: v for k, v in variants.items() if isinstance(v, dict) and "skipped" in v}
 
 
 def write_records(path: str | Path, records: Sequence[dict[str, Any]]) -> Path:
@@ -129,6 +150,45 @@ def format_table(records: Sequence[dict[str, Any]]) -> str:
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     for r in records:
-        if r["status"] != "ok":
+        if r["status"] == "failed":
             lines.append(f"{r['name']}: {str(r.get('error')).strip().splitlines()[0]}")
+        elif r["status"] == "skipped":
+            lines.append(f"{r['name']}: skipped: {r['skipped']}")
+        by_reason: dict[str, list[str]] = {}
+        for variant, fields in skipped_variants(r).items():
+            by_reason.setdefault(str(fields["skipped"]), []).append(variant)
+        for reason, variants in by_reason.items():
+            lines.append(f"{r['name']}: variant(s) {', '.join(variants)} skipped: {reason}")
+    return "\n".join(lines)
+
+
+def format_profile(record: dict[str, Any]) -> str:
+    """A record's ``profile`` (``--profile``) as Markdown tables: seconds and share per stage, the split per
+    pyramid level, and the operators with the most self time."""
+    profile = record["profile"]
+    stages = profile["stages"]
+    lines = ["| stage | seconds | share | CPU seconds | CPU share |", "|---|---:|---:|---:|---:|"]
+    lines += [
+        f"| {name} | {s['seconds']:.3f} | {100 * s['share']:.1f} % | {s['cpu_seconds']:.3f} "
+        f"| {100 * s['cpu_share']:.1f} % |"
+        for name, s in stages.items()
+    ]
+    lines.append(
+        f"| **total** | **{profile['seconds']:.3f}** | 100 % | **{profile['cpu_seconds']:.3f}** | 100 % |"
+    )
+    levels = profile["levels"]
+    labels = [name for name in stages if any(name in level["seconds"] for level in levels)]
+    if labels:
+        lines += ["", "| level (coarsest first), wall / CPU s | " + " | ".join(labels) + " |"]
+        lines.append("|---|" + "---:|" * len(labels))
+        for index, level in enumerate(levels):
+            wall, cpu = level["seconds"], level["cpu_seconds"]
+            cells = " | ".join(f"{wall.get(name, 0.0):.3f} / {cpu.get(name, 0.0):.3f}" for name in labels)
+            lines.append(f"| {index} | {cells} |")
+    if profile.get("top_ops"):
+        lines += ["", "| operator (one depth map) | self seconds | share | calls |", "|---|---:|---:|---:|"]
+        lines += [
+            f"| `{op['name']}` | {op['self_seconds']:.3f} | {100 * op['share']:.1f} % | {op['calls']} |"
+            for op in profile["top_ops"]
+        ]
     return "\n".join(lines)

@@ -17,6 +17,7 @@ from bench.measure import (
     measure_runs,
     start_memory_window,
 )
+from bench.precision import require_native
 from mscvp_lit.models.batch_forward import forward_batch
 
 
@@ -36,10 +37,12 @@ def run_train_step(spec: TrainSpec, options: RunOptions) -> dict[str, Any]:
     """Measure one optimisation step of the app's default model (``conf/model/mscvp.yaml``).
 
     The network, the loss and the optimiser come from the composed config; the network's training
-    number of levels is used. ``seconds`` is per reference view (the step time / batch size).
+    number of levels is used. ``seconds`` is per reference view (the step time / batch size). bf16 on
+    a device that emulates it raises :class:`~bench.precision.RecordSkipped`.
     """
     device = torch.device(options.device)
     dtype = DTYPES[spec.dtype]
+    require_native(dtype, device)
     torch.manual_seed(options.seed)
     cfg = compose_main(spec.overrides)
     net = hydra.utils.instantiate(cfg.model.net).to(device).train()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,13 +12,21 @@ from pathlib import Path
 import pytest
 import torch
 
-from bench import cli
-from bench.forward import ForwardSpec, RunOptions, run_forward
+from bench import cli, precision, stages
+from bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_forward
 from bench.inputs import DTU_DEPTH_MAX, DTU_DEPTH_MIN, SCENE_DISTANCE, dtu_like_batch, project
 from bench.machine import GemmSpec, run_gemm_peak
 from bench.pointclouds import nearest_sources, plane_depths
+from bench.reconstruct import ReconstructSpec, run_reconstruct_view
 from bench.registry import RECORDS, Record, select_records
-from bench.report import RecordError, read_records, validate_record, write_records
+from bench.report import (
+    RecordError,
+    format_profile,
+    format_table,
+    read_records,
+    validate_record,
+    write_records,
+)
 from helpers import SUBPROCESS_TIMEOUT_S
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,13 +41,33 @@ REQUIRED_NAMES = {
     "loader_dtu_320x256",
     "fusion_1600x1184",
     "dtu_eval",
+    "reconstruct_view_384x256",
 }
 
 
-def run_cli(*args: str, timeout: float = SUBPROCESS_TIMEOUT_S) -> subprocess.CompletedProcess[str]:
+def run_cli(
+    *args: str, timeout: float = SUBPROCESS_TIMEOUT_S, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "bench", *args], capture_output=True, text=True, timeout=timeout, cwd=REPO
+        [sys.executable, "-m", "bench", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
+        env=None if env is None else {**os.environ, **env},
     )
+
+
+@pytest.fixture
+def bf16_native(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The CPU counts as one with bf16 instructions (the tiny bf16 shapes are cheap even where emulated)."""
+    monkeypatch.setattr(precision.hardware, "cpu_has_native_bf16", lambda **_: True)
+
+
+@pytest.fixture
+def bf16_emulated(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The CPU counts as one without bf16 instructions (as an AVX2-only or older AVX-512 CPU)."""
+    monkeypatch.setattr(precision.hardware, "cpu_has_native_bf16", lambda **_: False)
 
 
 def ok_record(**overrides: object) -> dict[str, object]:
@@ -229,6 +258,7 @@ def test_tiny_forward_record_on_cuda_reports_cuda_peak_memory() -> None:
     assert record["depth_dev_vs_fp32_mm_median"] >= 0.0
 
 
+@pytest.mark.usefixtures("bf16_native")
 def test_bf16_forward_record_uses_the_network_option_and_reports_its_deviation() -> None:
     """The 0.5 mm target on the running-statistics path. With batch statistics a random network's
     BatchNorm rescales near-constant channels to unit variance, which magnifies bf16 rounding (median
@@ -260,6 +290,7 @@ def test_forward_record_applies_network_overrides() -> None:
     assert "model.net.execution.memory_format=contiguous" in record["network"]
 
 
+@pytest.mark.usefixtures("bf16_native")
 def test_machine_gemm_record_counts_the_matmul_flops() -> None:
     record = run_gemm_peak(GemmSpec(size=64), RunOptions(repeat=1))
     assert set(record["variants"]) == {"float32", "bfloat16"}
@@ -275,3 +306,113 @@ def test_forward_record_normalises_as_the_test_step() -> None:
     assert run_forward(spec, RunOptions(repeat=1))["batchnorm"] == "batch"
     running = ForwardSpec(24, 32, views=3, levels=3, net_overrides=("model.test_batchnorm=running",))
     assert run_forward(running, RunOptions(repeat=1))["batchnorm"] == "running"
+
+
+@pytest.mark.usefixtures("bf16_emulated")
+def test_bf16_work_is_skipped_with_its_reason_where_bf16_is_emulated(tmp_path: Path) -> None:
+    # a bf16 record: written as skipped, with the reason and no numbers
+    out = tmp_path / "record.json"
+    args = cli.build_parser().parse_args(
+        ["--worker", "selftest_forward_64x48_v3_l3_default_bf16", "--worker-out", str(out)]
+    )
+    assert cli.worker_main(args) == 0
+    record = json.loads(out.read_text())
+    validate_record(record)
+    assert record["status"] == "skipped" and "error" not in record
+    assert record["skipped"].startswith("bf16 emulated on this CPU") and "avx512_bf16" in record["skipped"]
+    assert record["seconds"] is None and record["dtype"] == "bfloat16"
+    # records with bf16 variants: those are skipped, the float32 ones measured
+    gemm = run_gemm_peak(GemmSpec(size=64), RunOptions())
+    assert gemm["variants"]["bfloat16"] == {"skipped": precision.bf16_emulation("cpu")}
+    assert gemm["variants"]["float32"]["flops"] == 2 * 64**3 and gemm["dtype"] == "float32"
+    feature = run_feature_variants(ForwardSpec(24, 32, views=3, levels=3), RunOptions())
+    skipped = {name for name, v in feature["variants"].items() if "skipped" in v}
+    assert skipped == {"bf16_autocast_nchw", "bf16_autocast_channels_last", "network_bf16"}
+    assert feature["variants"]["network_fp32"]["flops"] > 0 and feature["peak_mem_bytes"] > 0
+    with pytest.raises(precision.RecordSkipped, match="bf16 emulated"):
+        run_forward(ForwardSpec(24, 32, views=3, levels=3, dtype="bfloat16"), RunOptions())
+
+
+def test_the_onednn_isa_cap_makes_the_cli_skip_bf16_and_say_why(tmp_path: Path) -> None:
+    """ONEDNN_MAX_CPU_ISA=AVX2 (honoured by mscvp_lit.hardware and by oneDNN itself) emulates bf16 on any CPU."""
+    out = tmp_path / "results.json"
+    completed = run_cli(
+        "--out", str(out), "--only", "selftest_forward_64x48_v3_l3_default_bf16,selftest_machine_gemm",
+        "--threads", "1", env={"ONEDNN_MAX_CPU_ISA": "AVX2"},
+    )  # fmt: skip
+    assert completed.returncode == 0, completed.stderr
+    gemm, forward = read_records(out)
+    # the cap is named where it is what emulates bf16; a CPU without bf16 instructions names its flags
+    why = "ONEDNN_MAX_CPU_ISA=AVX2" if precision.hardware.cpu_has_native_bf16(onednn_isa="") else "/proc/cpuinfo"
+    assert forward["status"] == "skipped" and why in forward["skipped"]
+    assert gemm["status"] == "ok" and gemm["variants"]["bfloat16"]["skipped"] == forward["skipped"]
+    assert f"{forward['name']}: skipped: {forward['skipped']}" in completed.stdout
+    assert f"{gemm['name']}: variant(s) bfloat16 skipped:" in completed.stdout
+
+
+def test_skipped_records_and_variants_need_their_reason() -> None:
+    skipped = ok_record(status="skipped", seconds=None, skipped="bf16 emulated on this CPU (x)")
+    validate_record(skipped)
+    with pytest.raises(RecordError, match="needs the reason"):
+        validate_record(ok_record(status="skipped", seconds=None))
+    with pytest.raises(RecordError, match="seconds null"):
+        validate_record({**skipped, "seconds": 2.0})
+    with pytest.raises(RecordError, match="variant 'bf16' needs the reason"):
+        validate_record(ok_record(variants={"fp32": {"seconds": 1.0}, "bf16": {"skipped": ""}}))
+    table = format_table([skipped, ok_record(name="y", variants={"bf16": {"skipped": "why"}})])
+    assert "x: skipped: bf16 emulated on this CPU (x)" in table
+    assert "y: variant(s) bf16 skipped: why" in table
+
+
+def test_stage_timer_gives_each_region_its_exclusive_time(monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = iter(float(t) for t in (0, 1, 4, 10))  # outer opens, inner opens, inner closes, outer closes
+    monkeypatch.setattr(stages.time, "perf_counter", lambda: next(clock))
+    timer = stages.StageTimer()
+    with timer.region("outer"):
+        timer.level = 2
+        with timer.region("inner"):
+            pass
+        timer.level = None
+    assert timer.totals == {"inner": 3.0, "outer": 7.0}
+    assert timer.by_level == {2: {"inner": 3.0}} and set(timer.cpu_by_level[2]) == {"inner"}
+
+
+def test_reconstruct_record_times_the_app_test_path_and_profiles_every_stage() -> None:
+    record = run_reconstruct_view(ReconstructSpec(48, 64, fused_views=4), RunOptions(profile=True))
+    # the own-photos settings of data=mvsnet_folder, the test step's BatchNorm and levels, 5 views per sample
+    assert record["epipolar_pixel_interval"] == 0.5 and record["fusion_preset"] == "cvp"
+    assert record["fusion_settings"]["conf_threshold"] == 0.9
+    assert record["views"] == 5 and record["levels"] == 3 and record["batchnorm"] == "batch"
+    assert record["sources_per_view"] == 3 and record["points"] > 0
+    network, fusion = record["per_stage"]["network"], record["per_stage"]["fusion_share"]
+    assert record["seconds"] == pytest.approx(network["seconds"] + fusion["seconds"])
+    assert fusion["fusion_seconds"] == pytest.approx(4 * fusion["seconds"])
+    assert record["flops"] == network["flops"] > 0
+    profile = record["profile"]
+    assert list(profile["stages"]) == [*stages.NETWORK_STAGES, "fusion"]
+    assert sum(s["share"] for s in profile["stages"].values()) == pytest.approx(1.0)
+    assert sum(s["seconds"] for s in profile["stages"].values()) == pytest.approx(profile["seconds"])
+    # every stage boundary was reached: a wrapper that is never called would leave its stage at 0
+    assert all(s["seconds"] > 0 for s in profile["stages"].values())
+    levels = [level["seconds"] for level in profile["levels"]]
+    assert len(levels) == 3 and "auf" in levels[1] and "auf" not in levels[0] and "features" not in levels[0]
+    assert profile["top_ops"] and all(op["self_seconds"] >= 0 for op in profile["top_ops"])
+    assert "| **total** |" in format_profile(record)
+
+
+def test_timed_stages_leave_the_network_as_it_was() -> None:
+    from bench.compose import build_net
+    from bench.forward import pyramid_network
+
+    net = pyramid_network(build_net("mscvp")[0]).eval()
+    batch = dtu_like_batch(24, 32, num_views=3)
+    args = (batch["images"], batch["intrinsics"], batch["extrinsics"], batch["depth_min"], batch["depth_max"])
+    with torch.no_grad():
+        before = net(*args)["depth"]
+        timer = stages.StageTimer()
+        with stages.timed_stages(net, timer):
+            timed = net(*args)["depth"]
+    assert torch.equal(before, timed) and timer.totals["unets"] > 0
+    patched = ("extract_features", "_stage", "projection", "sample", "cost", "regularize", "forward")
+    owners = [net, net.warping, net._executor, net.cost_volume, *net.modules()]
+    assert not any(name in vars(owner) for owner in owners for name in patched)
