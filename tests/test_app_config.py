@@ -160,5 +160,5 @@ def test_real_data_problem_stops_before_training(tmp_path: Path) -> None:
     message = result.stderr.strip().splitlines()
     assert len(message) == 1 and "Traceback" not in result.stderr, result.stderr[-3000:]
     assert "pair.txt:151" in message[0] and "data.test_views=4" in message[0]
-    assert not (tmp_path / "checkpoints").exists()
-    assert '"status": "failed"' in (tmp_path / "metrics.json").read_text()
+    # stopped at start-up: no record, no checkpoint (the error is on the terminal)
+    assert tmp_path.is_dir() and list(tmp_path.iterdir()) == []

@@ -152,8 +152,14 @@ def test_exception_checkpoint_only_while_fitting(tmp_path: Path) -> None:
     assert saved == [tmp_path / "on_exception.ckpt"]
 
 
-def test_app_loads_init_from_and_refuses_it_with_ckpt_path(tmp_path: Path) -> None:
+def test_app_loads_init_from_and_refuses_it_with_ckpt_path(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
+
+    # called as the Python API, outside a Hydra app (an earlier in-process test may leave one set)
+    monkeypatch.setattr(HydraConfig.instance(), "cfg", None)
 
     from mscvp_lit.cli import _load_checkpoints
     from mscvp_lit.config import ConfigError

@@ -18,6 +18,10 @@ from helpers import SUBPROCESS_TIMEOUT_S, run_cli
         (["model.net.num_levels=0"], "model.net.num_levels=0"),
         (["train=false", "test=false"], "nothing to do"),
         (["ckpt_path=/nonexistent/last.ckpt"], "ckpt_path=/nonexistent/last.ckpt is not a file"),
+        (
+            ["data.test_views=1"],
+            "data.test_views=1 is too few: a sample is a reference view and at least one",
+        ),
     ],
 )
 def test_bad_override_exits_with_readable_error(tmp_path: Path, overrides: list[str], expected: str) -> None:
@@ -38,8 +42,8 @@ def test_unknown_target_names_the_component(tmp_path: Path) -> None:
     message = result.stderr + result.stdout
     assert "model" in message and "mscvp_lit.no_such.Module" in message, message[-2000:]
     assert "Traceback" not in message
-    failed = (tmp_path / "metrics.json").read_text()
-    assert '"status": "failed"' in failed
+    # stopped at start-up: nothing written into the run dir (which was there before, so it stays)
+    assert tmp_path.is_dir() and list(tmp_path.iterdir()) == []
 
 
 def test_unwritable_run_dir_is_one_line(tmp_path: Path) -> None:
@@ -60,3 +64,30 @@ def test_nested_key_typo_suggests_the_key_not_a_plus(tmp_path: Path) -> None:
     assert lines == [
         "mscvp_lit: error: trainer.max_epoch=3: trainer has no key 'max_epoch'; did you mean trainer.max_epochs=3?"
     ], result.stderr[-3000:]
+
+
+@pytest.mark.parametrize(
+    ("argument", "expected"),
+    [
+        ("--data=blendedmvs", "--data=blendedmvs: overrides take no leading dashes: data=blendedmvs"),
+        ("data.root=~/scenes", "use data.root=$HOME/scenes or an absolute path"),
+        ("test_views=4", "did you mean data.test_views=4?"),
+        ("max_epochs=3", "did you mean trainer.max_epochs=3?"),
+    ],
+)
+def test_a_misread_override_names_the_form_to_use(tmp_path: Path, argument: str, expected: str) -> None:
+    result = run_cli(argument, f"hydra.run.dir={tmp_path / 'run'}")
+    assert result.returncode == 2
+    assert expected in result.stderr and "Traceback" not in result.stderr, result.stderr[-2000:]
+    assert not (tmp_path / "run").exists()
+
+
+def test_one_row_of_a_table_runs_without_m() -> None:
+    from mscvp_lit.config import ConfigError
+    from mscvp_lit.run_guards import check_run_mode
+
+    check_run_mode("table2", False, ["table=table2", "experiment=strategy_dhs1", "debug=smoke"])
+    with pytest.raises(ConfigError, match="needs -m"):
+        check_run_mode("table2", False, ["table=table2", "debug=smoke"])
+    with pytest.raises(ConfigError, match="needs -m"):
+        check_run_mode("table2", False, ["table=table2", "experiment=strategy_dhs1,strategy_dhs1_dhs2"])

@@ -12,9 +12,20 @@ job:
 callbacks:
   sweep_report:
     _target_: mscvp_lit.sweep_report.SweepReport
+  # whether a single run's dir was there before Hydra made it (a run that stops at start-up removes
+  # only a dir made for it)
+  run_dir_probe:
+    _target_: mscvp_lit.run_guards.RunDirProbe
+# the app writes the run's .hydra/ record itself once the run has passed its start-up checks
+# (mscvp_lit.run_guards.write_run_record), so that a refused run leaves an earlier record as it was
+output_subdir: null
 job_logging:
   root:
     level: WARNING
+  handlers:
+    # the log file is opened at its first record: a run refused at start-up creates none
+    file:
+      delay: true
 help:
   app_name: mscvp_lit
   header: |

@@ -19,7 +19,7 @@ import traceback
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -37,18 +37,24 @@ from mscvp_lit.config import (
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.formats import atomic_open
 from mscvp_lit.hardware import warn_if_bf16_emulated
+from mscvp_lit.interrupts import InterruptWatch
 from mscvp_lit.run_guards import (
     RunDirInUse,
     check_output_dir,
     check_run_mode,
     command_line,
     keep_csv_history,
+    run_dir_was_made,
     run_status,
+    set_aside_earlier_results,
+    write_run_record,
 )
 from mscvp_lit.run_summary import empty_cloud_warnings, print_summary
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
+# Ctrl-C / SIGTERM: said at once, acted on where the run can save (installed by main())
+_WATCH = InterruptWatch()
 
 
 def _quiet_libraries() -> None:
@@ -61,6 +67,10 @@ def _quiet_libraries() -> None:
     # "warning: <message>", not the file of the library frame that happened to call the code warning
     warnings.formatwarning = _format_warning
     warnings.filterwarnings("ignore", message=".*`isinstance\\(treespec, LeafSpec\\)`.*")
+    # a resumed run's CSV history is kept (metrics.1.csv, ...) before the logger starts its file anew
+    warnings.filterwarnings("ignore", message=".*Previous log files in this directory will be deleted.*")
+    # a run dir copied or moved before its resume: the best-checkpoint bookkeeping starts anew there
+    warnings.filterwarnings("ignore", message=".*The dirpath has changed from.*")
 
 
 def _format_warning(
@@ -81,6 +91,18 @@ class _Progress:
     metrics: dict[str, Any] = field(default_factory=dict)
     trainer: Any = None
     callbacks: list[Any] = field(default_factory=list)
+    # the run passed its start-up checks and began writing into its dir
+    committed: bool = False
+    # Hydra made the run dir for this run (it was not there before)
+    dir_was_made: bool = False
+
+    def position(self) -> str:
+        """Where the run is, for the interrupt message: "at step 12" (training), "" before it."""
+        step = getattr(self.trainer, "global_step", None)
+        if step is None:
+            return ""
+        stage = getattr(getattr(getattr(self.trainer, "state", None), "stage", None), "value", None)
+        return f"({stage or 'run'}, step {step})"
 
     def collect(self) -> dict[str, Any]:
         """The val/test metrics logged so far (also those of a fit that stopped)."""
@@ -139,19 +161,76 @@ def _checkpoint_to_test(trainer: Any, cfg: DictConfig) -> str | None:
     return cfg.get("ckpt_path")
 
 
-def _load_checkpoints(cfg: DictConfig, model: Any) -> None:
-    """Check ``ckpt_path`` and load ``init_from`` before anything is trained (CheckpointError)."""
-    from mscvp_lit.checkpoints import check_checkpoint, load_initial_weights
+def _user_set(key: str) -> bool:
+    """Whether ``key`` was given on the command line (not a default of the data or an experiment); a
+    config used outside a Hydra app (the Python API) is taken as given in full."""
+    if _hydra_config() is None:
+        return True
+    return any(o.lstrip("+~").split("=", 1)[0] == key for o in _task_overrides())
 
-    net_choice = _choice("model/net")
+
+def _start_weights(cfg: DictConfig, model: Any) -> str | None:
+    """The ``init_from`` this run loads, or None. A default of the data's schedule (the packaged
+    pretraining) gives way to ``ckpt_path`` and is left out, with a line saying so, where the configured
+    network does not fit it; given on the command line, neither is allowed (ConfigError)."""
+    from mscvp_lit.checkpoints import read_checkpoint, state_dict_mismatch
+    from mscvp_lit.weights import resolve_weights
+
     init_from, ckpt_path = cfg.get("init_from"), cfg.get("ckpt_path")
-    if init_from is not None:
+    if init_from is None:
+        return None
+    if _user_set("init_from"):
         if ckpt_path is not None:
             raise ConfigError(
                 f"init_from={init_from} and ckpt_path={ckpt_path} are both set: ckpt_path resumes a "
                 "training (or evaluates a checkpoint), init_from starts one from other weights; keep one"
             )
-        left = load_initial_weights(model, init_from, strict=bool(cfg.init_strict), net_choice=net_choice)
+        return str(init_from)
+    if ckpt_path is not None:
+        return None
+    saved = read_checkpoint(resolve_weights(str(init_from)))["state_dict"]
+    problems = state_dict_mismatch(saved, model.state_dict())
+    if problems:
+        print(
+            f"mscvp_lit: starting from random weights (seed {cfg.seed}): the data's default start "
+            f"init_from={init_from} is for the default network (model/net=mscvp) and does not fit this one "
+            f"({problems.split(';')[0]}); give init_from=PATH for weights of this network",
+            flush=True,
+        )
+        return None
+    return str(init_from)
+
+
+def _describe_start(cfg: DictConfig, init_from: str | None) -> str:
+    """One line: the weights a training starts from."""
+    from mscvp_lit.weights import card, is_packaged
+
+    if cfg.get("ckpt_path") is not None:
+        return f"mscvp_lit: resuming from ckpt_path={cfg.ckpt_path}"
+    if init_from is None:
+        scratch = "init_from=null" if _user_set("init_from") else "no init_from"
+        return f"mscvp_lit: starting from random weights (seed {cfg.seed}; {scratch})"
+    if is_packaged(init_from):
+        info = card(init_from.split(":", 1)[1])
+        return (
+            f"mscvp_lit: starting from the packaged weights init_from={init_from} ({info['trained_on']}); "
+            "init_from=null trains from scratch"
+        )
+    return f"mscvp_lit: starting from the weights of init_from={init_from}"
+
+
+def _load_checkpoints(cfg: DictConfig, model: Any) -> None:
+    """Check ``ckpt_path`` and load ``init_from`` before anything is trained (CheckpointError); a
+    training prints one line on the weights it starts from."""
+    from mscvp_lit.checkpoints import check_checkpoint, load_initial_weights
+    from mscvp_lit.weights import resolve_weights
+
+    net_choice = _choice("model/net")
+    init_from, ckpt_path = _start_weights(cfg, model), cfg.get("ckpt_path")
+    if init_from is not None:
+        left = load_initial_weights(
+            model, resolve_weights(init_from), strict=bool(cfg.init_strict), net_choice=net_choice
+        )
         if left:
             log.warning(
                 "init_from=%s: %d parameter(s) keep their initial values, first %s",
@@ -163,6 +242,32 @@ def _load_checkpoints(cfg: DictConfig, model: Any) -> None:
         check_checkpoint(
             ckpt_path, model, key="ckpt_path", net_choice=net_choice, resume=bool(cfg.get("train"))
         )
+    if cfg.get("train") and _is_rank_zero():
+        print(_describe_start(cfg, init_from), flush=True)
+
+
+def _hydra_config() -> DictConfig | None:
+    try:
+        return cast(DictConfig, HydraConfig.get())
+    except ValueError:
+        return None
+
+
+def _commit_run_dir(cfg: DictConfig, output_dir: Path) -> None:
+    """The run has passed its checks: from here on it writes into its dir. An earlier run's files are
+    moved aside first (overwrite=true, or a sweep's rerun of a row that is not done), then the run's
+    record (``.hydra/``, ``config_resolved.yaml``) is written."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    if not _is_rank_zero():
+        return
+    resumed = bool(cfg.get("train")) and cfg.get("ckpt_path") is not None
+    if (bool(cfg.get("overwrite")) or _skip_done(cfg)) and not resumed:
+        moved = set_aside_earlier_results(output_dir)
+        if moved is not None:
+            print(f"mscvp_lit: the earlier results of {output_dir} were moved to {moved}", flush=True)
+    write_run_record(output_dir, cfg, _hydra_config())
+    with atomic_open(output_dir / "config_resolved.yaml") as handle:
+        handle.write(OmegaConf.to_yaml(cfg, resolve=True))
 
 
 def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
@@ -187,17 +292,12 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
         ckpt_path=cfg.get("ckpt_path"),
         train=bool(cfg.get("train")),
     )
-    output_dir.mkdir(parents=True, exist_ok=True)
     validate_config(cfg)
     warn_if_bf16_emulated(
         OmegaConf.select(cfg, "trainer.precision"),
         OmegaConf.select(cfg, "model.net.execution.inference_dtype"),
         OmegaConf.select(cfg, "trainer.accelerator", default="auto"),
     )
-    if _is_rank_zero():
-        with atomic_open(output_dir / "config_resolved.yaml") as handle:
-            handle.write(OmegaConf.to_yaml(cfg, resolve=True))
-
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule = instantiate_node(cfg, "data")
     model = instantiate_node(cfg, "model")
@@ -205,6 +305,8 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
     callbacks = instantiate_collection(cfg, "callbacks")
     progress.callbacks = callbacks
     check_run_inputs(datamodule, model, callbacks, train=bool(cfg.get("train")), test=bool(cfg.get("test")))
+    _commit_run_dir(cfg, output_dir)
+    progress.committed = True
     loggers = instantiate_collection(cfg, "logger")
     if cfg.get("train") and cfg.get("ckpt_path") is not None:  # a resume: keep the earlier CSV rows
         for kept in keep_csv_history([Path(lg.log_dir) for lg in loggers if isinstance(lg, CSVLogger)]):
@@ -268,20 +370,36 @@ def _task_overrides() -> list[str]:
 
 
 def _write_failure(cfg: DictConfig, err: BaseException, progress: _Progress | None = None) -> None:
-    if isinstance(err, RunDirInUse):  # the earlier run's metrics.json stays as it is
+    """The failure record: ``metrics.json`` with status failed, and the error in the run's log file.
+
+    A refused run (the dir holds an earlier run's results) writes nothing. A single run that stops
+    before it passed its start-up checks leaves nothing either (the error is on the terminal; a run dir
+    Hydra made for it is removed again); a sweep job does leave its record and ``.hydra/``, which the
+    sweep's report and its rerun command read."""
+    if isinstance(err, RunDirInUse):  # the earlier run's files stay as they are
+        _undo_log_writes()
+        return
+    output_dir = Path(cfg.paths.output_dir)
+    committed = progress is not None and progress.committed
+    if not committed and not _is_multirun():
+        _undo_log_writes()
+        if progress is not None and progress.dir_was_made:
+            _remove_started_dir(output_dir)
         return
     try:
-        output_dir = Path(cfg.paths.output_dir)
         output_dir.mkdir(parents=True, exist_ok=True)
+        if not committed:
+            write_run_record(output_dir, cfg, _hydra_config())
         peak_bytes, peak_kind = peak_memory()
         metrics = progress.collect() if progress is not None else {}
+        error = f"{type(err).__name__}: {err}"
         _write_json_atomic(
             output_dir / "metrics.json",
             {
                 "experiment": cfg.get("experiment_name"),
                 "seed": int(cfg.get("seed", 0)),
                 "status": "failed",
-                "error": f"{type(err).__name__}: {err}",
+                "error": error,
                 "metrics": {k: _finite_or_none(v) for k, v in sorted(metrics.items())},
                 "wall_time_s": None,
                 "peak_memory_bytes": peak_bytes,
@@ -291,7 +409,64 @@ def _write_failure(cfg: DictConfig, err: BaseException, progress: _Progress | No
                 "config_overrides": _task_overrides(),
             },
         )
+        _log_to_file(f"the run stopped: {error}")
     except Exception:  # the original error matters more than the failure record
+        pass
+
+
+def _run_log_handlers() -> list[logging.FileHandler]:
+    return [h for h in logging.getLogger().handlers if isinstance(h, logging.FileHandler)]
+
+
+# the size of each run log file when the task started (None: not there yet), so that a run stopped
+# before it began can take back what its warnings wrote into the run dir
+_LOG_SIZES_AT_START: dict[str, int | None] = {}
+
+
+def _note_log_sizes() -> None:
+    _LOG_SIZES_AT_START.clear()
+    for handler in _run_log_handlers():
+        path = Path(handler.baseFilename)
+        _LOG_SIZES_AT_START[str(path)] = path.stat().st_size if path.is_file() else None
+
+
+def _undo_log_writes() -> None:
+    """Close the run's log files and bring each back to what it was at the start (a new one removed)."""
+    for handler in _run_log_handlers():
+        handler.close()
+        logging.getLogger().removeHandler(handler)
+    for name, size in _LOG_SIZES_AT_START.items():
+        path = Path(name)
+        try:
+            if size is None:
+                path.unlink(missing_ok=True)
+            elif path.is_file() and path.stat().st_size > size:
+                os.truncate(path, size)
+        except OSError:
+            pass
+
+
+def _log_to_file(message: str) -> None:
+    """``message`` as an ERROR record in the run's log file only (the terminal has it already)."""
+    record = logging.LogRecord("mscvp_lit", logging.ERROR, __file__, 0, message, None, None)
+    for handler in _run_log_handlers():
+        handler.handle(record)
+
+
+def _remove_started_dir(output_dir: Path) -> None:
+    """Remove the run dir of a run that stopped before it began, when it holds only its log file."""
+    try:
+        entries = list(output_dir.iterdir())
+        if any(not (p.is_file() and p.suffix == ".log") for p in entries):
+            return
+        for handler in _run_log_handlers():
+            if Path(handler.baseFilename).parent.resolve() == output_dir.resolve():
+                handler.close()
+                logging.getLogger().removeHandler(handler)
+        for entry in entries:
+            entry.unlink()
+        output_dir.rmdir()
+    except OSError:
         pass
 
 
@@ -331,16 +506,17 @@ def _stored_objective(output_dir: Path) -> float | None:
     return None if value is None else float(value)
 
 
-def interrupt_message(cfg: DictConfig, progress: _Progress) -> str:
-    """One line for Ctrl-C: the checkpoint written and the exact command that resumes from it."""
+def interrupt_message(cfg: DictConfig, progress: _Progress, stopped: str = "interrupted") -> str:
+    """One line for Ctrl-C / SIGTERM: the checkpoint written and the exact command that resumes from it
+    (for a sweep job: into its own job dir, without ``-m``)."""
     saved = progress.exception_checkpoint()
     step = getattr(progress.trainer, "global_step", None)
     where = f" at step {step}" if step is not None else ""
     if saved is None:
-        return f"mscvp_lit: interrupted{where}; no checkpoint was written (training had not started)."
+        return f"mscvp_lit: {stopped}{where}; no checkpoint was written (training had not started)."
     kept = [o for o in _task_overrides() if not o.startswith(("ckpt_path=", "overwrite="))]
     resume = command_line([*kept, f"ckpt_path={saved}", f"hydra.run.dir={cfg.paths.output_dir}"])
-    return f"mscvp_lit: interrupted{where}; checkpoint written: {saved}; resume with: {resume}"
+    return f"mscvp_lit: {stopped}{where}; checkpoint written: {saved}; resume with: {resume}"
 
 
 def _interrupted(progress: _Progress) -> bool:
@@ -354,21 +530,25 @@ def _app(cfg: DictConfig) -> float | None:
     from mscvp_lit.models.module import NonFiniteLossError
 
     _quiet_libraries()
+    _note_log_sizes()
     output_dir = Path(cfg.paths.output_dir)
     if _skip_done(cfg) and run_status(output_dir) == "ok":
         print(f"mscvp_lit: {output_dir} is done (metrics.json: ok): skipped (sweep.skip_done=true)")
         return _stored_objective(output_dir)
-    progress = _Progress()
+    progress = _Progress(dir_was_made=run_dir_was_made())
+    _WATCH.follow(progress.position)
     try:
         payload = run(cfg, progress)
     except (KeyboardInterrupt, SystemExit) as err:
         # Lightning turns Ctrl-C during fit/test into sys.exit(1) after its on_exception hooks
         if isinstance(err, SystemExit) and not _interrupted(progress):
             raise
-        _write_failure(cfg, KeyboardInterrupt("interrupted (Ctrl-C)"), progress)
+        reason = _WATCH.stop_reason()
+        stopped = "terminated (SIGTERM)" if reason == "SIGTERM" else "interrupted (Ctrl-C)"
+        _write_failure(cfg, KeyboardInterrupt(stopped), progress)
         _close_wandb()
-        print(interrupt_message(cfg, progress), file=sys.stderr)
-        raise SystemExit(130) from None
+        print(interrupt_message(cfg, progress, stopped.split(" ")[0]), file=sys.stderr)
+        raise SystemExit(_WATCH.exit_status()) from None
     except (ConfigError, DataFormatError, CheckpointError, NonFiniteLossError) as err:
         _write_failure(cfg, err, progress)
         _close_wandb()
@@ -409,6 +589,9 @@ def _describe_unknown_key(err: BaseException) -> str | None:
     if close:
         fixed = ".".join([*parts[:depth], close[0], *rest])
         return f"{override}={value}: {where} has no key '{key}'; did you mean {fixed}={value}?"
+    nested = [f"{k}.{key}" for k in keys if isinstance(parent.get(k), DictConfig) and key in parent[k]]
+    if nested and not rest:
+        return f"{override}={value}: {where} has no key '{key}'; did you mean {nested[0]}={value}?"
     shown = ", ".join(keys[:25]) + (", ..." if len(keys) > 25 else "")
     return f"{override}={value}: {where} has no key '{key}'; its keys: {shown}"
 
@@ -451,6 +634,31 @@ def check_launcher(argv: list[str]) -> str | None:
     )
 
 
+# Hydra's own command-line flags (python -m mscvp_lit --help lists them)
+_HYDRA_FLAGS = (
+    "--help", "-h", "--hydra-help", "--version", "--cfg", "-c", "--resolve", "--package", "-p", "--run",
+    "-r", "--multirun", "-m", "--shell-completion", "-sc", "--config-path", "-cp", "--config-name", "-cn",
+    "--config-dir", "-cd", "--experimental-rerun", "--info", "-i",
+)  # fmt: skip
+
+
+def check_override_syntax(argv: list[str]) -> str | None:
+    """Overrides Hydra would misread, with the form to use (None when all are fine): a leading ``--``
+    (``--data=blendedmvs``) and a ``~`` the shell did not expand (``data.root=~/x``)."""
+    for arg in argv:
+        name = arg.split("=", 1)[0]
+        if arg.startswith("-") and name not in _HYDRA_FLAGS and "=" in arg:
+            plain = arg.lstrip("-")
+            return f"{arg}: overrides take no leading dashes: {plain}"
+        if "=" in arg and not arg.startswith("-") and arg.split("=", 1)[1].startswith("~"):
+            value = arg.split("=", 1)[1]
+            return (
+                f"{arg}: the shell expands ~ only at the start of a word, so {value} reached the app as it "
+                f"is: use {name}=$HOME{value[1:]} or an absolute path"
+            )
+    return None
+
+
 def describe_os_error(err: OSError) -> str:
     """One line for a file the app could not create or open: which, why, and the usual fix."""
     where = f" {err.filename}" if err.filename else ""
@@ -464,12 +672,13 @@ def main() -> None:
     """``python -m mscvp_lit``: the Hydra app. A configuration Hydra cannot compose stops it with one
     paragraph and exit status 2, like every other configuration or data error (``HYDRA_FULL_ERROR=1``
     shows Hydra's own report instead)."""
+    _WATCH.install()
     user_full_error = "HYDRA_FULL_ERROR" in os.environ
     if not user_full_error:
         os.environ["HYDRA_FULL_ERROR"] = "1"  # composition errors then reach this function
     from mscvp_lit.sweep_report import last_sweep_failed
 
-    launcher_problem = check_launcher(sys.argv[1:])
+    launcher_problem = check_launcher(sys.argv[1:]) or check_override_syntax(sys.argv[1:])
     if launcher_problem is not None:
         print(f"mscvp_lit: error: {launcher_problem}", file=sys.stderr)
         raise SystemExit(2)

@@ -1,19 +1,31 @@
-"""Start-up refusals that keep a run from silently doing the wrong thing or losing earlier work:
-a ``table=`` sweep started without ``-m``, a run dir that already holds results, and the CSV history
-of a training that is resumed into its own dir."""
+"""Start-up refusals and run-dir bookkeeping that keep a run from silently doing the wrong thing or
+losing earlier work: a ``table=`` sweep started without ``-m``, a run dir that already holds results
+(refused before anything is written there; with ``overwrite=true`` the earlier results are moved aside
+into ``.previous-<time>/``), the run's ``.hydra/`` record written by the app once the run has passed its
+checks, and the CSV history of a training that is resumed into its own dir."""
 
 from __future__ import annotations
 
 import json
+import logging
 import shlex
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
 
 from mscvp_lit.config import ConfigError
 
 # what a run leaves in its dir that a new one would replace (besides metrics.json with status ok)
 RESULT_FOLDERS = ("checkpoints", "points", "depth")
+# where overwrite=true moves an earlier run's files (``.previous-<time>``), inside the run dir
+PREVIOUS_PREFIX = ".previous-"
+# the run's own record of how it was made; the app writes it (hydra.output_subdir is null) once the run
+# has passed its start-up checks, so that a refused run leaves the earlier record as it was
+RECORD_DIR = ".hydra"
 
 
 class RunDirInUse(ConfigError):
@@ -28,8 +40,11 @@ def command_line(overrides: Sequence[str], *, multirun: bool = False) -> str:
 
 def check_run_mode(table: str | None, multirun: bool, overrides: Sequence[str]) -> None:
     """A ``table=`` config is a sweep of the table's rows: without ``-m`` Hydra would run one default
-    job named after the table. Raise :class:`ConfigError` with the command to use."""
+    job named after the table. Raise :class:`ConfigError` with the command to use. One row of it
+    (``experiment=`` given too, as in the resume command of a sweep job) runs without ``-m``."""
     if table is None or multirun:
+        return
+    if any(o.split("=", 1)[0] == "experiment" and "," not in o for o in overrides):
         return
     raise ConfigError(
         f"table={table} is a sweep over the table's rows and needs -m (without it one default job runs "
@@ -99,3 +114,65 @@ def keep_csv_history(log_dirs: Sequence[Path]) -> list[Path]:
         current.rename(target)
         kept.append(target)
     return kept
+
+
+def set_aside_earlier_results(output_dir: Path) -> Path | None:
+    """``overwrite=true``: move everything an earlier run left in ``output_dir`` (but earlier
+    ``.previous-*`` folders) into ``output_dir/.previous-<time>/``; returns that folder, None when there
+    was nothing. Log files the logging module holds open in the dir are closed first (they reopen anew)."""
+    entries = [p for p in output_dir.iterdir() if not p.name.startswith(PREVIOUS_PREFIX)]
+    if not entries:
+        return None
+    for handler in logging.getLogger().handlers:
+        name = getattr(handler, "baseFilename", None)
+        if name is not None and Path(name).parent.resolve() == output_dir.resolve():
+            handler.close()
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    target = output_dir / f"{PREVIOUS_PREFIX}{stamp}"
+    index = 1
+    while target.exists():
+        target = output_dir / f"{PREVIOUS_PREFIX}{stamp}.{index}"
+        index += 1
+    target.mkdir()
+    for entry in entries:
+        entry.rename(target / entry.name)
+    return target
+
+
+def write_run_record(output_dir: Path, task_cfg: DictConfig, hydra_cfg: DictConfig | None) -> None:
+    """``output_dir/.hydra/{config,hydra,overrides}.yaml`` as Hydra writes them: the composed task
+    config, the Hydra config and the command-line overrides (each file written atomically)."""
+    from mscvp_lit.formats import atomic_open
+
+    folder = output_dir / RECORD_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    overrides = list(hydra_cfg.overrides.task) if hydra_cfg is not None else []
+    files = {
+        "config.yaml": task_cfg,
+        "hydra.yaml": OmegaConf.create({"hydra": hydra_cfg}) if hydra_cfg is not None else None,
+        "overrides.yaml": OmegaConf.create(overrides),
+    }
+    for name, node in files.items():
+        if node is None:
+            continue
+        with atomic_open(folder / name, "w") as handle:
+            handle.write(OmegaConf.to_yaml(node))
+
+
+class RunDirProbe(Callback):
+    """A Hydra callback noting, before Hydra makes a single run's dir, whether it was already there:
+    a run that stops at start-up removes a dir Hydra made for it (:func:`run_dir_was_made`), never one
+    that was there before."""
+
+    existed: bool | None = None
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        try:
+            RunDirProbe.existed = Path(str(OmegaConf.select(config, "hydra.run.dir"))).exists()
+        except Exception:  # an unresolvable dir: Hydra reports it itself
+            RunDirProbe.existed = None
+
+
+def run_dir_was_made() -> bool:
+    """Whether Hydra made this single run's dir (it was not there before the run started)."""
+    return RunDirProbe.existed is False
