@@ -324,3 +324,43 @@ def test_item13_no_reference_to_a_document_outside_the_repository() -> None:
     hits += ["README.md"] if pattern.search((REPO / "README.md").read_text()) else []
     assert hits == []
     assert "6 (7)" not in (REPO / "experiments" / "README.md").read_text()
+
+
+# Every paper row and main_blendedmvs composes the paper's recipe: the loss of eq. 6 with its constants,
+# eq. 6's level weights, one source pixel between DHS3 hypotheses, the paper's D per stage, training
+# from scratch. row -> (hypotheses per trained level, test-time levels). Table 4's evaluations test
+# with Levels_E; every other DTU row with the paper's L = 5.
+_T4 = {
+    f"table4_eval_{t}_{e}": (COUNTS[:3], n) for t in ("20x16", "40x32") for e, n in TABLE4_LEVELS_E.items()
+}
+PAPER_RECIPE_ROWS: dict[str, tuple[list[int], int]] = {
+    **{row: (counts[:3], EVAL_STAGES) for row, (_, counts, _, _) in PAPER_ROWS.items()},
+    "main_dtu": (COUNTS[:3], EVAL_STAGES),
+    "main_blendedmvs": (COUNTS[:3], EVAL_STAGES),
+    "table4_train_20x16": (COUNTS[:3], EVAL_STAGES),
+    "table4_train_40x32": (COUNTS[:3], EVAL_STAGES),
+    **_T4,
+}
+
+
+@pytest.mark.parametrize("row", sorted(PAPER_RECIPE_ROWS))
+def test_every_paper_row_composes_the_papers_loss_and_settings(row: str) -> None:
+    from mscvp_lit.losses.recipes import PaperLoss
+
+    counts, test_levels = PAPER_RECIPE_ROWS[row]
+    cfg = _compose(f"experiment={row}")
+    loss = hydra.utils.instantiate(cfg.model.loss)
+    assert type(loss) is PaperLoss, type(loss)
+    assert (loss.lambda_sf, loss.lambda_c, loss.focal_gamma) == (10.0, 80.0, 5.0)
+    assert loss.level_weights == [0.5, 1.0, 2.0]
+    assert loss.regression == "smooth_l1"
+    net = hydra.utils.instantiate(cfg.model.net)
+    assert net.num_levels == 3
+    assert [net.plan.entry(s).num_hypotheses for s in range(3)] == counts
+    for stage in range(max(test_levels, 3)):
+        strategy = net.plan.entry(stage).strategy
+        if strategy.name == "dhs3":
+            assert strategy.pixel_interval == 1.0, f"stage {stage}"
+            assert strategy.train_interval is None, f"stage {stage}"
+    assert cfg.model.test_num_levels == test_levels
+    assert cfg.get("init_from") is None

@@ -24,7 +24,6 @@ from mscvp_lit.tables.runs import read_job, read_sweep
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER_DIR = PAPER_TABLES_DIR
-SPEC = Path(__file__).resolve().parents[2] / "shared" / "docs" / "SPEC.md"
 
 
 def make_job(
@@ -86,53 +85,79 @@ def test_available_tables_lists_the_four_paper_tables() -> None:
     assert available_tables(PAPER_DIR) == ["table1", "table2", "table3", "table4"]
 
 
-def _spec_section8() -> str:
-    if not SPEC.is_file():
-        pytest.skip(f"{SPEC} not available")
-    text = SPEC.read_text()
-    return text[text.index("## 8.") :]
+# The published numbers are stated three times in the project: the package's CSVs (what the collector
+# compares with), each row's experiment file ("# Published (DTU, mm): ...") and experiments/README.md
+# ("Published numbers"). A typo in any one of them fails here.
+PUBLISHED_COMMENT = re.compile(r"^# Published \(DTU, mm\): (.*)$", re.MULTILINE)
+EXPERIMENTS_README = REPO / "experiments" / "README.md"
 
 
-TRIPLE = re.compile(r"(\d\.\d{3})/(\d\.\d{3})/(\d\.\d{3})")
+def _published_in_experiment_file(experiment: str) -> dict[str, float]:
+    text = (REPO / "conf" / "experiment" / f"{experiment}.yaml").read_text()
+    match = PUBLISHED_COMMENT.search(text)
+    assert match, f"conf/experiment/{experiment}.yaml states no published numbers"
+    stated = match.group(1)
+    numbers = {name: float(value) for name, value in re.findall(r"\b(acc|comp|overall) (\d+\.\d+)", stated)}
+    if (mem := re.search(r"mem (\d+) MB", stated)) is not None:
+        numbers["mem_mb"] = float(mem.group(1))
+    if (runtime := re.search(r"runtime (\d+\.\d+) s", stated)) is not None:
+        numbers["runtime_s"] = float(runtime.group(1))
+    return numbers
 
 
-@pytest.mark.parametrize("name", ["table2", "table3"])
-def test_published_numbers_match_the_spec(name: str) -> None:
-    section = _spec_section8()
-    number = int(name[-1])
-    block = section[section.index(f"Table {number}:") : section.index(f"Table {number + 1}")]
-    expected = [tuple(float(v) for v in m) for m in TRIPLE.findall(block)]
+@pytest.mark.parametrize("name", ["table1", "table2", "table3", "table4"])
+def test_published_numbers_match_each_rows_experiment_file(name: str) -> None:
+    for row in load_paper_table(name, PAPER_DIR).rows:
+        if row.experiment is None:
+            continue
+        expected = {k: v for k, v in row.published.items() if v is not None}
+        assert _published_in_experiment_file(row.experiment) == expected, row.experiment
+
+
+def _readme_table(title: str) -> list[list[str]]:
+    """The markdown table after ``title`` in experiments/README.md "Published numbers", header dropped."""
+    text = EXPERIMENTS_README.read_text()
+    section = text[text.index("## Published numbers") :]
+    block = section[section.index(title) :].split("\n\n", 2)[1]
+    lines = [line for line in block.splitlines() if line.startswith("|")][2:]
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines]
+
+
+def _number_or_none(cell: str) -> float | None:
+    return float(cell) if cell else None
+
+
+@pytest.mark.parametrize(("name", "label"), [("table2", "strategies"), ("table3", "method")])
+def test_published_numbers_match_experiments_readme(name: str, label: str) -> None:
     table = load_paper_table(name, PAPER_DIR)
-    got = [tuple(row.published[c] for c in ("acc", "comp", "overall")) for row in table.rows]
-    assert got == expected
+    rows = _readme_table(f"Table {name[-1]} (")
+    assert len(rows) == len(table.rows)
+    for cells, row in zip(rows, table.rows):
+        assert cells[0].replace("^", "") == row.descriptors[label]  # README writes U^2Net
+        assert [float(c) for c in cells[-3:]] == [row.published[c] for c in ("acc", "comp", "overall")]
 
 
-def test_table4_published_numbers_match_the_spec() -> None:
-    section = _spec_section8()
-    block = section[section.index("Table 4") : section.index("Runtime and memory")]
-    rows = [r.strip() for r in block.split(":", 1)[1].split("|")]
+def test_table4_published_numbers_match_experiments_readme() -> None:
     table = load_paper_table("table4", PAPER_DIR)
+    rows = _readme_table("Table 4 (")
     assert len(rows) == len(table.rows) == 8
-    for spec_row, row in zip(rows, table.rows):
-        fields = [f.strip() for f in spec_row.rstrip(".").split(",")]
-        train, evaluation, levels, mem, runtime, acc, comp, overall = fields
+    for cells, row in zip(rows, table.rows):
+        train, evaluation, levels, mem, runtime, acc, comp, overall = cells
         assert (row.descriptors["coarsest_train"], row.descriptors["coarsest_eval"]) == (train, evaluation)
         assert row.descriptors["levels_eval"] == levels
-        assert row.published["mem_mb"] == (None if mem == "-" else float(mem))
-        assert row.published["runtime_s"] == (None if runtime == "-" else float(runtime))
-        assert (row.published["acc"], row.published["comp"], row.published["overall"]) == (
+        assert row.published["mem_mb"] == _number_or_none(mem)
+        assert row.published["runtime_s"] == _number_or_none(runtime)
+        assert [row.published[c] for c in ("acc", "comp", "overall")] == [
             float(acc),
             float(comp),
             float(overall),
-        )
+        ]
 
 
-def test_table1_ours_matches_the_spec() -> None:
-    section = _spec_section8()
-    line = next(line for line in section.splitlines() if line.startswith("Table 1"))
-    ours = tuple(
-        float(v) for v in re.search(r"acc (\S+), comp (\S+), overall (\S+?)\.?\s", line + " ").groups()
-    )
+def test_table1_ours_matches_experiments_readme() -> None:
+    text = EXPERIMENTS_README.read_text()
+    line = next(line for line in text.splitlines() if line.startswith("Table 1 ("))
+    ours = tuple(float(v) for v in re.search(r"Ours acc (\S+), comp (\S+), overall (\S+?) ", line).groups())
     row = next(r for r in load_paper_table("table1", PAPER_DIR).rows if r.experiment == "main_dtu")
     assert (row.published["acc"], row.published["comp"], row.published["overall"]) == ours
 
