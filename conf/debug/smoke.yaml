@@ -21,6 +21,13 @@ trainer:
   # asks to agree (min_views), so the smoke run can fuse a cloud; with 2 every cloud stayed empty
   limit_test_batches: 4
   log_every_n_steps: 1
+callbacks:
+  test_export:
+    # after 4 steps no pixel is confident, and under fusibile's 0.13-pixel disparity check no 3 views
+    # agree (0 points in a table row's smoke run): the smoke run fuses every pixel that one other view
+    # confirms, so that fusion and the point-cloud metrics run end to end (a check of the pipeline, not
+    # of the cloud's quality)
+    fusion_overrides: {conf_threshold: 0.0, min_views: 1}
 data:
   num_workers: 0
   pin_memory: false
