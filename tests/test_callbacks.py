@@ -383,7 +383,7 @@ def export_help() -> str:
 def test_an_empty_cloud_names_the_test_batch_limit_that_cut_its_views(tmp_path: Path) -> None:
     """Two of scan1's six views tested (limit_test_batches=2, one view a batch) against min_views=2:
     the summary's advice is the batch limit, not the views per sample (data.test_views)."""
-    from mscvp_lit.run_summary import empty_cloud_warnings
+    from mscvp_lit.run_summary import cloud_warnings
 
     with pytest.warns(
         UserWarning,
@@ -401,7 +401,7 @@ def test_an_empty_cloud_names_the_test_batch_limit_that_cut_its_views(tmp_path: 
     assert (writer.scan_metrics["scan1"]["num_views"], writer.scan_metrics["scan1"]["num_points"]) == (2, 0)
     assert writer.untested_views == {"scan1": VIEW_IDS[2:]}
     assert (writer.test_batch_limit, writer.test_batch_size) == (2, 1)
-    (warning,) = empty_cloud_warnings([writer])
+    (warning,) = cloud_warnings([writer])
     assert warning.startswith("points/scan1.ply has 0 points")
     assert "trainer.limit_test_batches=2 left 4 of the scan's 6 views untested" in warning
     assert (

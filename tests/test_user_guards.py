@@ -389,7 +389,7 @@ def test_plain_progress_lines(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from mscvp_lit.run_summary import empty_cloud_warnings, print_summary
+    from mscvp_lit.run_summary import cloud_warnings, print_summary
 
     for name in ("points", "previews", "figures"):
         (tmp_path / name).mkdir()
@@ -400,14 +400,14 @@ def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
     exporter = SimpleNamespace(
         scan_metrics={"scan1": {"num_points": 0, "num_views": 5}, "scan2": {"num_points": 10}}, fusion=fusion
     )
-    warnings = empty_cloud_warnings([exporter])
+    warnings = cloud_warnings([exporter])
     assert len(warnings) == 1 and warnings[0].startswith("points/scan1.ply has 0 points")
     assert "conf_threshold=0.9, min_views=3" in warnings[0]
     assert "fusion_overrides='{conf_threshold: 0.45, min_views: 2}'" in warnings[0]
     assert "data.test_views" not in warnings[0]  # views per sample do not limit the fused views
     # a test set with fewer views than min_views needs: lower min_views (no view was left untested)
     few = SimpleNamespace(scan_metrics={"scan3": {"num_points": 0, "num_views": 3}}, fusion=fusion)
-    (warning,) = empty_cloud_warnings([few])
+    (warning,) = cloud_warnings([few])
     assert (
         "the test set has 3 view(s) of the scan, and the fusion keeps a pixel only where min_views=3"
         in warning
@@ -428,3 +428,46 @@ def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
     assert [line.split()[0] for line in lines[-4:]] == ["metrics.json", "points/", "previews/", "figures/"]
     assert lines[-1].endswith(str(tmp_path / "figures"))
     assert any(line.startswith("warning: points/scan1.ply has 0 points") for line in lines)
+
+
+def test_a_sparse_cloud_is_warned_with_the_check_that_thinned_it() -> None:
+    from mscvp_lit.run_summary import SPARSE_CLOUD_SHARE, cloud_warnings
+
+    settings = {"conf_threshold": 0.9, "reproj_px": 0.5, "rel_depth": 0.01, "min_views": 3}
+    fusion = SimpleNamespace(preset="cvp", settings=SimpleNamespace(as_kwargs=lambda: settings))
+
+    def warnings_for(fused: float, confident: float) -> list[str]:
+        metrics = {"num_points": 1363, "num_views": 80, "points_per_view": 17.0,
+                   "fused_pixel_share": fused, "confident_pixel_share": confident}  # fmt: skip
+        return cloud_warnings([SimpleNamespace(scan_metrics={"scene": metrics}, fusion=fusion)])
+
+    assert warnings_for(SPARSE_CLOUD_SHARE, 0.9) == []  # dense enough: no warning
+    (unsure,) = warnings_for(0.0002, 0.01)  # few confident pixels: the confidence threshold
+    assert unsure.startswith("points/scene.ply keeps 0.02% of its views' pixels (1363 points, 17 per view")
+    assert "Only 1.0% of the pixels reach conf_threshold=0.9" in unsure
+    assert "fusion_overrides='{conf_threshold: 0.45}'" in unsure
+    (disagree,) = warnings_for(0.0002, 0.6)  # confident but inconsistent: the agreement between views
+    assert "60.0% of the pixels pass conf_threshold=0.9, but few of them agree across views" in disagree
+    assert "fusion_overrides='{reproj_px: 1.0, rel_depth: 0.02, min_views: 2}'" in disagree
+
+
+def test_cloud_density_counts_points_against_the_views_pixels(tmp_path: Path) -> None:
+    import numpy as np
+
+    from mscvp_lit.export import ScanFusion, fuse_and_evaluate
+    from mscvp_lit.export.scan import ScanViews
+
+    views = 3
+    depths = np.full((views, 8, 10), 500.0, dtype=np.float32)
+    confidences = np.zeros_like(depths)
+    confidences[:, :4] = 1.0  # the top half of every view is confident
+    intrinsics = np.tile(np.array([[10.0, 0, 5], [0, 10.0, 4], [0, 0, 1]]), (views, 1, 1))
+    extrinsics = np.tile(np.eye(4), (views, 1, 1))
+    extrinsics[:, 0, 3] = [0.0, 1.0, 2.0]  # cameras side by side, 1 mm apart
+    scan = ScanViews("s", [0, 1, 2], depths, confidences, intrinsics, extrinsics, None,
+                     [[1, 2], [0, 2], [0, 1]])  # fmt: skip
+    metrics = fuse_and_evaluate(scan, ScanFusion.from_config("synthetic"), None, tmp_path / "s.ply")
+    assert metrics["confident_pixel_share"] == 0.5
+    assert metrics["fused_pixel_share"] == metrics["num_points"] / (views * 80)
+    assert metrics["points_per_view"] == metrics["num_points"] / views
+    assert 0 < metrics["num_points"] <= views * 40  # only confident pixels can be fused

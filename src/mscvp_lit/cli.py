@@ -49,7 +49,7 @@ from mscvp_lit.run_guards import (
     set_aside_earlier_results,
     write_run_record,
 )
-from mscvp_lit.run_summary import empty_cloud_warnings, print_summary
+from mscvp_lit.run_summary import cloud_warnings, print_summary
 from mscvp_lit.runtime import peak_memory, reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
@@ -350,7 +350,7 @@ def run(cfg: DictConfig, progress: _Progress | None = None) -> dict[str, Any]:
         "test_num_levels": model.test_num_levels,
         "config_overrides": _task_overrides(),
         "global_step": int(trainer.global_step),
-        "warnings": empty_cloud_warnings(callbacks) if cfg.get("test") else [],
+        "warnings": cloud_warnings(callbacks) if cfg.get("test") else [],
     }
     if trainer.is_global_zero:
         _write_json_atomic(output_dir / "metrics.json", payload)

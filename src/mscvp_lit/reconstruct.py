@@ -149,6 +149,24 @@ def ply_vertex_count(path: Path) -> int:
     return 0
 
 
+def cloud_density_of(run_dir: Path) -> dict[str, float]:
+    """The scene cloud's ``points_per_view``, ``fused_pixel_share`` and ``confident_pixel_share`` from
+    the run's ``pointcloud_metrics.json`` (empty where the run wrote none)."""
+    path = run_dir / "pointcloud_metrics.json"
+    if not path.is_file():
+        return {}
+    scan = json.loads(path.read_text()).get("scans", {}).get(SCAN, {})
+    keys = ("points_per_view", "fused_pixel_share", "confident_pixel_share")
+    return {key: float(scan[key]) for key in keys if isinstance(scan.get(key), int | float)}
+
+
+def density_note(density: dict[str, float]) -> str:
+    """``, 17 per view, 0.02 % of the views' pixels`` (empty without the numbers)."""
+    if "points_per_view" not in density or "fused_pixel_share" not in density:
+        return ""
+    return f", {density['points_per_view']:.0f} per view, {100 * density['fused_pixel_share']:.2f} % of the views' pixels"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     extra: list[str] = []
@@ -202,9 +220,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     ply = run_dir / "points" / f"{SCAN}.ply"
     points = ply_vertex_count(ply) if ply.is_file() else 0
+    density = cloud_density_of(run_dir)
     print(f"scene:      {out / SCAN}  ({summary['views']} views at {summary['size']}; {summary['cameras']})")
     print(f"depth maps: {run_dir / 'depth' / SCAN}/*.pfm")
-    print(f"points:     {ply}  ({points} points)")
+    print(f"points:     {ply}  ({points} points{density_note(density)})")
+    for warning in payload.get("warnings") or []:
+        if points:  # the empty cloud's advice for photos follows
+            print(f"warning: {warning} (after -- here)", file=sys.stderr)
     if points == 0:
         print(
             "warning: the fused cloud is empty: no pixel's depth agreed across enough views. Likely "
@@ -213,7 +235,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{run_dir}); looser fusion: -- callbacks.test_export.fusion=mvsnet",
             file=sys.stderr,
         )
-    summary.update(run=str(run_dir), points_file=str(ply), fused_points=points, status=payload["status"])
+    summary.update(
+        run=str(run_dir), points_file=str(ply), fused_points=points, status=payload["status"], **density
+    )
     (out / "reconstruct.json").write_text(json.dumps(summary, indent=2) + "\n")
     return 0
 

@@ -16,11 +16,16 @@ def output_paths(output_dir: Path) -> list[Path]:
     return [output_dir / name for name in OUTPUTS if (output_dir / name).exists()]
 
 
-def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
+# a cloud that keeps less of its views' pixels than this gets a warning with the likely cause
+SPARSE_CLOUD_SHARE = 0.02
+
+
+def cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
     """A warning per fused scan with 0 points, naming the fusion checks that removed every pixel and the
     setting that most likely did: ``trainer.limit_test_batches`` where it left too few views tested for
     the fusion's ``min_views``, the fusion's ``min_views`` where the test set itself has too few views,
-    else the confidence threshold (an untrained or short-trained network)."""
+    else the confidence threshold (an untrained or short-trained network); and one per scan whose cloud
+    keeps under ``SPARSE_CLOUD_SHARE`` of its views' pixels (:func:`sparse_cloud_warning`)."""
     warnings = []
     for callback in callbacks:
         scan_metrics: Mapping[str, Mapping[str, Any]] = getattr(callback, "scan_metrics", None) or {}
@@ -31,6 +36,9 @@ def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
         untested: Mapping[str, Sequence[int]] = getattr(callback, "untested_views", None) or {}
         for scan, metrics in sorted(scan_metrics.items()):
             if metrics.get("num_points") != 0:
+                sparse = sparse_cloud_warning(scan, metrics, settings, preset)
+                if sparse:
+                    warnings.append(sparse)
                 continue
             views = metrics.get("num_views")
             cause = _empty_cloud_cause(settings, views, list(untested.get(scan, [])), callback)
@@ -39,6 +47,49 @@ def empty_cloud_warnings(callbacks: Sequence[Any]) -> list[str]:
                 f"{checks}; {views} view(s)). {cause}"
             )
     return warnings
+
+
+def sparse_cloud_warning(
+    scan: str, metrics: Mapping[str, Any], settings: Mapping[str, Any], preset: str
+) -> str | None:
+    """The warning for a cloud that keeps under ``SPARSE_CLOUD_SHARE`` of its views' pixels (None when
+    it keeps more, or its density is unknown), with the check that most likely removed them: the
+    confidence threshold where few pixels reach it, else the agreement between views."""
+    share, confident = metrics.get("fused_pixel_share"), metrics.get("confident_pixel_share")
+    if not isinstance(share, float) or not isinstance(confident, float) or share >= SPARSE_CLOUD_SHARE:
+        return None
+    head = (
+        f"points/{scan}.ply keeps {share:.2%} of its views' pixels ({metrics.get('num_points')} points, "
+        f"{metrics.get('points_per_view', 0.0):.0f} per view; fusion={preset}). "
+    )
+    conf = settings.get("conf_threshold")
+    if confident < 4 * SPARSE_CLOUD_SHARE:
+        lowered = round(float(conf) / 2, 3) if isinstance(conf, (int, float)) else "a lower value"
+        return head + (
+            f"Only {confident:.1%} of the pixels reach conf_threshold={conf}: the network is unsure on "
+            "these views (trained briefly, or on other images); lower it, e.g. "
+            f"callbacks.test_export.fusion_overrides='{{conf_threshold: {lowered}}}'"
+        )
+    return head + (
+        f"{confident:.1%} of the pixels pass conf_threshold={conf}, but few of them agree across views: "
+        "the views' depths disagree (depth errors, or camera poses that are off); loosen the agreement, "
+        f"e.g. {_loosened_agreement(settings)}"
+    )
+
+
+def _loosened_agreement(settings: Mapping[str, Any]) -> str:
+    """The override that doubles the reprojection/depth (or disparity) tolerances and asks one view fewer."""
+    loosened = []
+    for key in ("reproj_px", "rel_depth", "disp_threshold"):
+        value = settings.get(key)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            loosened.append(f"{key}: {round(2 * float(value), 4)}")
+    views = settings.get("min_views")
+    if isinstance(views, int) and not isinstance(views, bool) and views > 1:
+        loosened.append(f"min_views: {views - 1}")
+    if not loosened:
+        return "a looser fusion preset (callbacks.test_export.fusion=mvsnet)"
+    return f"callbacks.test_export.fusion_overrides='{{{', '.join(loosened)}}}'"
 
 
 def fewest_agreeing_views(settings: Mapping[str, Any]) -> int | None:
