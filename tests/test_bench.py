@@ -343,7 +343,11 @@ def test_the_onednn_isa_cap_makes_the_cli_skip_bf16_and_say_why(tmp_path: Path) 
     assert completed.returncode == 0, completed.stderr
     gemm, forward = read_records(out)
     # the cap is named where it is what emulates bf16; a CPU without bf16 instructions names its flags
-    why = "ONEDNN_MAX_CPU_ISA=AVX2" if precision.hardware.cpu_has_native_bf16(onednn_isa="") else "/proc/cpuinfo"
+    why = (
+        "ONEDNN_MAX_CPU_ISA=AVX2"
+        if precision.hardware.cpu_has_native_bf16(onednn_isa="")
+        else "/proc/cpuinfo"
+    )
     assert forward["status"] == "skipped" and why in forward["skipped"]
     assert gemm["status"] == "ok" and gemm["variants"]["bfloat16"]["skipped"] == forward["skipped"]
     assert f"{forward['name']}: skipped: {forward['skipped']}" in completed.stdout
