@@ -127,6 +127,20 @@ def test_the_command_prints_the_table_and_writes_json(tmp_path: Path) -> None:
     assert payload["modes"]["no_parallax"]["mae"] != payload["modes"]["true"]["mae"]
 
 
+def test_levels_evaluates_with_another_pyramid_depth_and_refuses_too_few(tmp_path: Path) -> None:
+    out = tmp_path / "four.json"
+    args = ("sources", "--untrained", "--max-samples", "1")
+    four = run_cli(
+        *args, "--levels", "4", "--json", str(out), module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S
+    )
+    assert four.returncode == 0, four.stderr[-2000:]
+    payload = json.loads(out.read_text())
+    assert payload["levels"] == 4 and len(payload["modes"]["true"]["stages"]) == 4
+    assert "4 levels" in four.stdout
+    few = run_cli(*args, "--levels", "2", module="mscvp_lit.diagnose", timeout=SUBPROCESS_TIMEOUT_S)
+    assert few.returncode == 2 and "--levels 2" in few.stderr and "at least 3" in few.stderr
+
+
 def test_the_command_names_a_missing_checkpoint(tmp_path: Path) -> None:
     missing = tmp_path / "nope.ckpt"
     result = run_cli(

@@ -50,12 +50,15 @@ def compose_config(overrides: list[str]) -> DictConfig:
         return compose("main", overrides=overrides)
 
 
-def evaluate_on(module: torch.nn.Module, device: torch.device) -> Callable[[MVSBatch], NetworkOutput]:
-    """``module.evaluate`` run on ``device``: the batch moves there, the output comes back to the CPU."""
+def evaluate_on(
+    module: torch.nn.Module, device: torch.device, num_levels: int | None = None
+) -> Callable[[MVSBatch], NetworkOutput]:
+    """``module.evaluate`` run on ``device`` with ``num_levels`` pyramid levels (None: the training
+    count, as validation runs): the batch moves there, the output comes back to the CPU."""
     module.to(device)
 
     def evaluate(batch: MVSBatch) -> NetworkOutput:
-        output = module.evaluate(move_data_to_device(batch, device))  # type: ignore[operator]
+        output = module.evaluate(move_data_to_device(batch, device), num_levels)  # type: ignore[operator]
         return move_data_to_device(output, torch.device("cpu"))
 
     return evaluate
@@ -86,13 +89,22 @@ def sources_command(args: argparse.Namespace) -> int:
     dataset = getattr(data, f"{args.split}_dataset")
     if dataset is None or len(dataset) == 0:
         raise ConfigError(f"the {args.split} split of data={cfg.data._target_} is empty")
-    result = run_ablation(evaluate_on(module, device), dataset, args.max_samples)
-    print(f"source-view ablation, {args.split} split, {ckpt or 'untrained network'}")
+    plan_levels = len(getattr(getattr(module, "net", None), "plan", ()))
+    if args.levels is not None and args.levels < max(plan_levels, 1):
+        raise ConfigError(f"--levels {args.levels}: the network's plan needs at least {plan_levels} levels")
+    result = run_ablation(evaluate_on(module, device, args.levels), dataset, args.max_samples)
+    levels = f", {args.levels} levels" if args.levels is not None else ""
+    print(f"source-view ablation, {args.split} split{levels}, {ckpt or 'untrained network'}")
     print(format_table(result, unit=str(cfg.model.get("unit", ""))))
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {"ckpt": str(ckpt) if ckpt else None, "split": args.split, "overrides": overrides}
+        payload = {
+            "ckpt": str(ckpt) if ckpt else None,
+            "split": args.split,
+            "levels": args.levels,
+            "overrides": overrides,
+        }
         path.write_text(json.dumps({**payload, **result.to_dict()}, indent=2) + "\n")
         print(f"written {path}")
     return 0
@@ -108,6 +120,12 @@ def parser() -> argparse.ArgumentParser:
     top.add_argument("--ckpt", help="a Lightning checkpoint of this project (RUN/checkpoints/last.ckpt)")
     top.add_argument("--untrained", action="store_true", help="ablate a freshly initialised network")
     top.add_argument("--split", choices=SPLITS, default="val")
+    top.add_argument(
+        "--levels",
+        type=int,
+        help="pyramid levels to evaluate with (default: the training count, as validation; "
+        "e.g. model.test_num_levels' count)",
+    )
     top.add_argument("--max-samples", type=int, default=None, help="only the first N samples")
     top.add_argument("--json", help="also write the result to this JSON file")
     top.add_argument("--threads", type=int, default=1, help="torch CPU threads")
