@@ -31,6 +31,7 @@ from mscvp_lit.data import MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
 from mscvp_lit.data.transforms import SizeFit
 from mscvp_lit.errors import DataFormatError
+from mscvp_lit.evaluation.sensor import similarity_align
 from mscvp_lit.formats import read_cam_file, read_image_size, read_pair_file, write_image
 
 HEIGHT, WIDTH = 48, 64
@@ -353,17 +354,6 @@ def test_sparse_folder_without_a_model_is_named(tmp_path: Path, capsys: pytest.C
 
 
 # --------------------------------------------------------------------- real frames vs sensor poses
-
-
-def similarity_align(source: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """Umeyama: (s, R, t) minimising |s R source + t - target|^2 over [N, 3] point sets."""
-    mu_s, mu_t = source.mean(0), target.mean(0)
-    xs, xt = source - mu_s, target - mu_t
-    u, d, vt = np.linalg.svd(xt.T @ xs / len(xs))
-    flip = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-    rot = u @ flip @ vt
-    scale = float(np.trace(np.diag(d) @ flip) / xs.var(0).sum())
-    return scale, rot, mu_t - scale * rot @ mu_s
 
 
 @pytest.mark.slow

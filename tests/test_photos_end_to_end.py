@@ -18,8 +18,8 @@ from helpers import REPO, SHARED, SUBPROCESS_TIMEOUT_S, cli_env, read_metrics, r
 from mscvp_lit import reconstruct
 from mscvp_lit.data import MVSNetFolderLayout
 from mscvp_lit.data.dataset import MVSDataset
+from mscvp_lit.evaluation.sensor import similarity_align
 from mscvp_lit.formats import read_cam_file, read_image_size, read_pfm
-from test_colmap import similarity_align
 
 SCAN = SHARED / "data" / "hololens_mini" / "hololens000"
 FRAMES = 75
