@@ -364,3 +364,76 @@ def test_every_paper_row_composes_the_papers_loss_and_settings(row: str) -> None
             assert strategy.train_interval is None, f"stage {stage}"
     assert cfg.model.test_num_levels == test_levels
     assert cfg.get("init_from") is None
+
+
+# The released code against the paper, third pass (experiments/README.md): each entry's default and switch.
+
+
+@pytest.mark.parametrize("row", sorted(PAPER_RECIPE_ROWS))
+def test_third_pass_item1_dtu_rows_use_the_default_dhs3_solver(row: str) -> None:
+    """Measured on the DTU protocol, the default solver is at least as good: every row keeps it."""
+    net = hydra.utils.instantiate(_compose(f"experiment={row}").model.net)
+    solvers = {
+        net.plan.entry(s).strategy.solver for s in range(5) if net.plan.entry(s).strategy.name == "dhs3"
+    }
+    assert solvers == (set() if row in ("strategy_dhs1", "strategy_dhs1_dhs2") else {"least_squares"})
+
+
+@pytest.mark.parametrize(("overrides", "solver"), [
+    (("model/net=cvp_official",), "official"),
+    (("model/net=mscvp_official",), "official"),
+    (("model.net.plan.levels.stage3.strategy.solver=official",), "official"),
+    (("model/net=cvp_official", "model.net.plan.levels.stage2.strategy.solver=least_squares"), "least_squares"),
+])  # fmt: skip
+def test_third_pass_item1_faithful_networks_use_the_released_rule_and_it_is_one_switch(
+    overrides: tuple[str, ...], solver: str
+) -> None:
+    net = hydra.utils.instantiate(_compose(*overrides).model.net)
+    solvers = {
+        net.plan.entry(s).strategy.solver for s in range(5) if net.plan.entry(s).strategy.name == "dhs3"
+    }
+    assert solvers == {solver}
+
+
+def test_third_pass_item2_table2_rows_have_no_auf_and_one_override_adds_it() -> None:
+    """Released models/dhs1_dhs2.py keeps the AUF head; Table 2's rows are the no-AUF network."""
+    row = hydra.utils.instantiate(_compose("experiment=strategy_dhs1_dhs2").model.net)
+    assert row.auf is None
+    with_auf = hydra.utils.instantiate(
+        _compose("experiment=strategy_dhs1_dhs2", "model/net/auf=paper").model.net
+    )
+    assert with_auf.auf is not None and with_auf.auf.in_channels == 32 and with_auf.plan.auf_stage == 1
+
+
+def test_third_pass_item3_the_final_plan_is_dhs1_dhs2_dhs3_in_the_papers_order() -> None:
+    """Released dhs1_dhs2_dhs3.py runs DHS3 before DHS2; the paper's row (and the final plan) DHS2 first."""
+    net = hydra.utils.instantiate(_compose("experiment=strategy_dhs1_dhs2_dhs3").model.net)
+    assert [net.plan.entry(s).strategy.name for s in range(3)] == ["dhs1", "dhs2", "dhs3"]
+    assert _compose("model/net/plan=dhs1_dhs2_dhs3").model.net.plan == _compose().model.net.plan
+
+
+def test_third_pass_item4_lambda_sf_is_the_papers_and_the_released_weight_is_a_switch() -> None:
+    assert hydra.utils.instantiate(_compose().model.loss).lambda_sf == 10.0
+    released = hydra.utils.instantiate(_compose("model/loss=released").model.loss)
+    assert (released.lambda_focal, released.lambda_confidence) == (1.0, 80.0)
+    assert hydra.utils.instantiate(_compose("model.loss.lambda_sf=1").model.loss).lambda_sf == 1.0
+
+
+@pytest.mark.parametrize(
+    ("net", "rule"), [("mscvp", "coarser"), ("mscvp_official", "official"), ("cvp_official", "official")]
+)
+def test_third_pass_item5_unseen_pixels(net: str, rule: str) -> None:
+    assert hydra.utils.instantiate(_compose(f"model/net={net}").model.net).unseen_pixels == rule
+
+
+def test_third_pass_item6_target_floor_is_one_interval_and_zero_gives_the_papers_spread() -> None:
+    assert hydra.utils.instantiate(_compose("experiment=main_dtu").model.loss).min_sigma_intervals == 1.0
+    paper = hydra.utils.instantiate(_compose("model.loss.min_sigma_intervals=0").model.loss)
+    assert paper.min_sigma_intervals == 0.0
+
+
+def test_third_pass_item8_table4_evaluates_the_end_of_training() -> None:
+    from omegaconf import OmegaConf
+
+    cfg = _compose("experiment=table4_eval_40x32_50x37")
+    assert str(OmegaConf.to_container(cfg, resolve=False)["ckpt_path"]).endswith("/checkpoints/last.ckpt")
