@@ -433,7 +433,7 @@ def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
 
 
 def test_dtu_evaluator_needs_dtu_scans(tmp_path: Path) -> None:
-    from mscvp_lit.config import ConfigError
+    from mscvp_lit.errors import ConfigError
     from mscvp_lit.export import DTUEvaluator
 
     (tmp_path / "gt").mkdir()
@@ -442,7 +442,7 @@ def test_dtu_evaluator_needs_dtu_scans(tmp_path: Path) -> None:
 
 
 def test_dataset_without_the_export_interface_is_refused(tmp_path: Path) -> None:
-    from mscvp_lit.config import ConfigError
+    from mscvp_lit.errors import ConfigError
 
     class NoViews(SceneDataset):
         reference_views = None  # type: ignore[assignment]

@@ -15,12 +15,12 @@ from torch import nn
 
 from mscvp_lit.checkpoints import (
     AtomicCheckpointIO,
-    CheckpointError,
     FitExceptionCheckpoint,
     check_checkpoint,
     load_initial_weights,
     read_checkpoint,
 )
+from mscvp_lit.errors import CheckpointError
 from mscvp_lit.formats import atomic_open
 
 
@@ -162,7 +162,7 @@ def test_app_loads_init_from_and_refuses_it_with_ckpt_path(
     monkeypatch.setattr(HydraConfig.instance(), "cfg", None)
 
     from mscvp_lit.cli import _load_checkpoints
-    from mscvp_lit.config import ConfigError
+    from mscvp_lit.errors import ConfigError
 
     source, target = Module(), Module()
     path = lightning_checkpoint(tmp_path / "trained.ckpt", source)

@@ -13,13 +13,14 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import instantiate
 
+from mscvp_lit.errors import NonFiniteLossError
 from mscvp_lit.geometry.homography import (
     clamp_outside,
     reference_to_source_projection,
     source_pixel_coordinates,
 )
 from mscvp_lit.models.components.hypotheses import upsample_map
-from mscvp_lit.models.module import MVSModule, NonFiniteLossError
+from mscvp_lit.models.module import MVSModule
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 HOLOLENS = Path(__file__).resolve().parents[2] / "shared" / "data" / "hololens_mini"

@@ -1,5 +1,5 @@
 """The package's layers: the file formats and the errors import no torch or configuration library, and
-only the data package reads them through ``data/io.py``."""
+every module imports them from where they are defined."""
 
 from __future__ import annotations
 
@@ -70,28 +70,32 @@ def test_bottom_layer_files_import_no_torch_or_config() -> None:
 
 
 def test_imported_modules_resolves_relative_imports() -> None:
-    # the checker below must see `from .io import ...` inside data/ as mscvp_lit.data.io
-    assert "mscvp_lit.data.io" in imported_modules(PACKAGE / "data" / "base.py")
-    assert "mscvp_lit.data.io" in imported_modules(PACKAGE / "data" / "synthetic" / "generate.py")
+    # the checker below must see `from ..base import ...` inside data/datasets/ as mscvp_lit.data.base
+    assert "mscvp_lit.data.base" in imported_modules(PACKAGE / "data" / "datasets" / "dtu.py")
+    assert "mscvp_lit.data.samples.DepthPolicy" in imported_modules(PACKAGE / "data" / "base.py")
 
 
-def test_only_the_data_package_imports_data_io() -> None:
-    outside = [p for p in sorted(PACKAGE.rglob("*.py")) if not p.is_relative_to(PACKAGE / "data")]
+ERRORS = ("DataFormatError", "CheckpointError", "ConfigError", "NonFiniteLossError", "DEFAULT_DATA_HINT")
+
+
+def _project_files() -> list[Path]:
+    files = sorted(PACKAGE.rglob("*.py"))
     for folder in ("tests", "bench", "scripts", "experiments"):
-        outside += sorted((REPO / folder).rglob("*.py"))
-    outside.remove(Path(__file__).resolve())  # the re-export test below imports it on purpose
-    assert len(outside) > 50
-    importers = [str(p.relative_to(REPO)) for p in outside if "mscvp_lit.data.io" in imported_modules(p)]
-    assert importers == [], "import mscvp_lit.formats / mscvp_lit.errors instead"
+        files += sorted((REPO / folder).rglob("*.py"))
+    return files
 
 
-def test_data_io_still_offers_what_the_data_modules_import() -> None:
-    import mscvp_lit.data.io as data_io
-    import mscvp_lit.errors
-    import mscvp_lit.formats
-
-    names = {"DataFormatError", "DEFAULT_DATA_HINT", *mscvp_lit.formats.__all__}
-    assert {"read_pfm", "write_scan_list", "pair_line_numbers", "DTU_NUM_DEPTH_PLANES"} <= names
-    for name in sorted(names):
-        source = mscvp_lit.errors if hasattr(mscvp_lit.errors, name) else mscvp_lit.formats
-        assert getattr(data_io, name) is getattr(source, name), name
+def test_errors_and_formats_are_imported_from_their_own_modules() -> None:
+    """No module re-exports the bottom layer for others to import (``data/io.py`` is gone); an error is
+    imported from ``mscvp_lit.errors``, not through the module that raises it."""
+    assert not (PACKAGE / "data" / "io.py").exists()
+    files = _project_files()
+    assert len(files) > 100
+    indirect = []
+    for path in files:
+        for name in imported_modules(path):
+            module, _, last = name.rpartition(".")
+            homes = ("mscvp_lit.errors", "mscvp_lit.data")  # the data package's public API keeps its error
+            if last in ERRORS and module.startswith("mscvp_lit") and module not in homes:
+                indirect.append(f"{path.relative_to(REPO)}: {name}")
+    assert indirect == [], "import errors from mscvp_lit.errors"

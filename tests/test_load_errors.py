@@ -14,9 +14,9 @@ import pytest
 from torch.utils.data import DataLoader
 
 from mscvp_lit.cli import user_message
-from mscvp_lit.config import ConfigError
 from mscvp_lit.data import BadSampleWarning, DataFormatError, DTUTrainLayout, MVSDataset
 from mscvp_lit.data.synthetic import SyntheticParams, generate
+from mscvp_lit.errors import ConfigError
 from mscvp_lit.formats import read_image_size, read_pair_file, write_pfm
 from mscvp_lit.preflight import check_levels
 

@@ -11,9 +11,10 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
+from mscvp_lit.errors import NonFiniteLossError
 from mscvp_lit.losses import PaperLoss, ReleasedLoss
 from mscvp_lit.models.batch_forward import split_batch
-from mscvp_lit.models.module import MVSModule, NonFiniteLossError
+from mscvp_lit.models.module import MVSModule
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 

@@ -18,9 +18,10 @@ from hydra.errors import ConfigCompositionException
 
 from helpers import SHARED, compose_app
 from mscvp_lit import cli
-from mscvp_lit.checkpoints import CheckpointError, FitExceptionCheckpoint, read_checkpoint
-from mscvp_lit.config import ConfigError, config_dir, validate_config
+from mscvp_lit.checkpoints import FitExceptionCheckpoint, read_checkpoint
+from mscvp_lit.config import config_dir, validate_config
 from mscvp_lit.data.detect import recognise
+from mscvp_lit.errors import CheckpointError, ConfigError
 from mscvp_lit.run_guards import (
     RunDirInUse,
     check_output_dir,

@@ -19,7 +19,8 @@ train_lights: [0, 1, 2, 3, 4, 5, 6]
 val_lights: ${.train_lights}
 test_light: 3
 # scan numbers per split; null: the standard MVSNet split, 79 training / 18 validation / 22 evaluation
-# scans (mscvp_lit/data/splits.py), e.g. data.test_scans=[24] for one scan
+# scans (DTU_TRAIN_SCANS / DTU_VAL_SCANS / DTU_TEST_SCANS in mscvp_lit/data/datasets/dtu.py;
+# a folder's own scan_list_<split>.txt comes first), e.g. data.test_scans=[24] for one scan
 train_scans: null
 val_scans: null
 test_scans: null

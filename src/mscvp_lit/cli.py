@@ -28,13 +28,12 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from mscvp_lit.config import (
-    ConfigError,
     config_dir,
     instantiate_collection,
     instantiate_node,
     validate_config,
 )
-from mscvp_lit.errors import DataFormatError
+from mscvp_lit.errors import CheckpointError, ConfigError, DataFormatError, NonFiniteLossError
 from mscvp_lit.formats import atomic_open
 from mscvp_lit.hardware import warn_if_bf16_emulated
 from mscvp_lit.interrupts import InterruptWatch
@@ -526,9 +525,6 @@ def _interrupted(progress: _Progress) -> bool:
 @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="main")
 def _app(cfg: DictConfig) -> float | None:
     """The Hydra task; returns the final test (or val) MAE for Hydra sweepers."""
-    from mscvp_lit.checkpoints import CheckpointError
-    from mscvp_lit.models.module import NonFiniteLossError
-
     _quiet_libraries()
     _note_log_sizes()
     output_dir = Path(cfg.paths.output_dir)

@@ -7,8 +7,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from mscvp_lit.config import ConfigError
-from mscvp_lit.errors import DataFormatError
+from mscvp_lit.errors import ConfigError, DataFormatError
 from mscvp_lit.geometry.cameras import pyramid_sizes
 
 

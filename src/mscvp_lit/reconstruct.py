@@ -199,10 +199,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from mscvp_lit.checkpoints import CheckpointError
     from mscvp_lit.cli import describe_compose_error, user_message
-    from mscvp_lit.config import ConfigError
-    from mscvp_lit.errors import DataFormatError
+    from mscvp_lit.errors import CheckpointError, ConfigError, DataFormatError
 
     run_dir = out / "run"
     if run_dir.exists():  # a previous run's outputs (--overwrite)

@@ -17,7 +17,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from mscvp_lit.config import ConfigError
+from mscvp_lit.errors import ConfigError
 
 # what a run leaves in its dir that a new one would replace (besides metrics.json with status ok)
 RESULT_FOLDERS = ("checkpoints", "points", "depth")

@@ -4,6 +4,8 @@ dataset (:mod:`mscvp_lit.data.datasets`: layout, DataModule and splits).
 Batches follow :class:`mscvp_lit.types.MVSBatch` (see :mod:`mscvp_lit.data.base`).
 """
 
+from mscvp_lit.errors import DataFormatError
+
 from .base import Layout, MVSDataModule
 from .dataset import MVSDataset
 from .datasets import (
@@ -16,7 +18,6 @@ from .datasets import (
     MVSNetFolderLayout,
     SyntheticDataModule,
 )
-from .io import DataFormatError
 from .samples import BadSampleWarning, Sample
 from .transforms import ViewTransform
 

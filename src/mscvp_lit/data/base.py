@@ -31,8 +31,9 @@ from typing import Any, ClassVar
 import lightning as L
 from torch.utils.data import DataLoader
 
+from mscvp_lit.formats import DTU_NUM_DEPTH_PLANES
+
 from .dataset import MVSDataset
-from .io import DTU_NUM_DEPTH_PLANES
 from .layout import Layout
 from .samples import DepthPolicy, OnBadSample, Validation
 from .transforms import ViewTransform

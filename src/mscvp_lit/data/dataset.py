@@ -28,7 +28,9 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from .io import DTU_NUM_DEPTH_PLANES, DataFormatError, read_image, read_pfm
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import DTU_NUM_DEPTH_PLANES, read_image, read_pfm
+
 from .samples import (
     BadSampleWarning,
     DepthPolicy,

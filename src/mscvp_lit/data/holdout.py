@@ -19,7 +19,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from .io import read_pair_file, write_pair_file, write_scan_list
+from mscvp_lit.formats import read_pair_file, write_pair_file, write_scan_list
 
 LINKED_FOLDERS = ("blended_images", "rendered_depth_maps")
 

@@ -32,9 +32,9 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from .io import (
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import (
     CameraFile,
-    DataFormatError,
     pair_line_numbers,
     read_cam_file,
     read_image,
@@ -43,6 +43,7 @@ from .io import (
     read_pfm,
     read_pfm_header,
 )
+
 from .transforms import SizeFit, ViewTransform
 
 if TYPE_CHECKING:

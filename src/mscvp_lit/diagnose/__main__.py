@@ -23,9 +23,10 @@ from lightning.fabric.utilities.apply_func import move_data_to_device
 from omegaconf import DictConfig
 
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
-from mscvp_lit.checkpoints import CheckpointError, load_initial_weights, read_checkpoint
-from mscvp_lit.config import ConfigError, config_dir, instantiate_node
+from mscvp_lit.checkpoints import load_initial_weights, read_checkpoint
+from mscvp_lit.config import config_dir, instantiate_node
 from mscvp_lit.diagnose.sources import format_table, run_ablation
+from mscvp_lit.errors import CheckpointError, ConfigError
 from mscvp_lit.types import MVSBatch, NetworkOutput
 
 SPLITS = ("val", "test")

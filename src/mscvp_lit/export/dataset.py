@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Protocol, cast
 
-from mscvp_lit.config import ConfigError
+from mscvp_lit.errors import ConfigError
 
 
 class ExportDataset(Protocol):

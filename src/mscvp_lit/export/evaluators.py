@@ -17,8 +17,7 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
-from mscvp_lit.config import ConfigError
-from mscvp_lit.errors import DataFormatError
+from mscvp_lit.errors import ConfigError, DataFormatError
 from mscvp_lit.evaluation.dtu import evaluate_scan
 from mscvp_lit.evaluation.dtu_io import missing_gt_files, scan_number
 from mscvp_lit.evaluation.gt_depth import backproject_depth, compare_to_reference, subsample

@@ -7,8 +7,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from mscvp_lit.errors import DataFormatError
+from mscvp_lit.formats import read_scan_list
+
 from ..base import Layout, MVSDataModule
-from ..io import DataFormatError, read_scan_list
 from ..samples import DepthPolicy
 
 

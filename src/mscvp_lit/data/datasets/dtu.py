@@ -13,9 +13,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ...errors import ConfigError
+from mscvp_lit.errors import ConfigError, DataFormatError
+from mscvp_lit.formats import read_scan_list
+
 from ..base import SPLITS, Layout, MVSDataModule
-from ..io import DataFormatError, read_scan_list
 from ..samples import DepthPolicy
 
 # The standard DTU scan split used by MVSNet, CVP-MVSNet and MSCVP-MVSNet (scan numbers).

@@ -34,7 +34,7 @@ import scipy.io
 import scipy.ndimage
 import trimesh
 
-from ..io import (
+from mscvp_lit.formats import (
     CameraFile,
     atomic_open,
     write_cam_file,
@@ -43,6 +43,7 @@ from ..io import (
     write_pfm,
     write_scan_list,
 )
+
 from .render import (
     DTU_DEPTH_INTERVAL,
     DTU_DEPTH_MIN,
