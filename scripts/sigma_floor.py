@@ -47,7 +47,7 @@ def main() -> None:
         return original(self, level, hypotheses)
 
     PaperLoss.target_spread = recording_spread  # type: ignore[method-assign]
-    from mscvp_lit.cli import main as app_main
+    from mscvp_lit.app.main import main as app_main
 
     sys.argv = ["mscvp_lit", *args.overrides]
     try:

@@ -14,7 +14,7 @@ from hydra.errors import HydraException
 from omegaconf import DictConfig
 
 from helpers import SHARED, run_cli
-from mscvp_lit.cli import describe_compose_error
+from mscvp_lit.app.messages import describe_compose_error
 from mscvp_lit.config import config_dir
 
 CONF = config_dir()

@@ -383,7 +383,7 @@ def export_help() -> str:
 def test_an_empty_cloud_names_the_test_batch_limit_that_cut_its_views(tmp_path: Path) -> None:
     """Two of scan1's six views tested (limit_test_batches=2, one view a batch) against min_views=2:
     the summary's advice is the batch limit, not the views per sample (data.test_views)."""
-    from mscvp_lit.run_summary import cloud_warnings
+    from mscvp_lit.app.run_summary import cloud_warnings
 
     with pytest.warns(
         UserWarning,

@@ -161,21 +161,21 @@ def test_app_loads_init_from_and_refuses_it_with_ckpt_path(
     # called as the Python API, outside a Hydra app (an earlier in-process test may leave one set)
     monkeypatch.setattr(HydraConfig.instance(), "cfg", None)
 
-    from mscvp_lit.cli import _load_checkpoints
+    from mscvp_lit.app.start import load_checkpoints
     from mscvp_lit.errors import ConfigError
 
     source, target = Module(), Module()
     path = lightning_checkpoint(tmp_path / "trained.ckpt", source)
     cfg = OmegaConf.create({"init_from": str(path), "init_strict": True, "ckpt_path": None, "train": True})
-    _load_checkpoints(cfg, target)
+    load_checkpoints(cfg, target)
     assert torch.equal(target.net[0].weight, source.net[0].weight)
     cfg.ckpt_path = str(path)
     with pytest.raises(ConfigError, match=r"init_from=.* and ckpt_path=.* are both set"):
-        _load_checkpoints(cfg, Module())
+        load_checkpoints(cfg, Module())
     weights_only = tmp_path / "weights.ckpt"
     torch.save({"state_dict": source.state_dict()}, weights_only)
     cfg.init_from, cfg.ckpt_path = None, str(weights_only)
     with pytest.raises(CheckpointError, match="cannot resume"):
-        _load_checkpoints(cfg, Module())
+        load_checkpoints(cfg, Module())
     cfg.train = False
-    _load_checkpoints(cfg, Module())  # evaluating needs the weights only
+    load_checkpoints(cfg, Module())  # evaluating needs the weights only

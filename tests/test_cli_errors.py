@@ -83,8 +83,8 @@ def test_a_misread_override_names_the_form_to_use(tmp_path: Path, argument: str,
 
 
 def test_one_row_of_a_table_runs_without_m() -> None:
+    from mscvp_lit.app.run_guards import check_run_mode
     from mscvp_lit.errors import ConfigError
-    from mscvp_lit.run_guards import check_run_mode
 
     check_run_mode("table2", False, ["table=table2", "experiment=strategy_dhs1", "debug=smoke"])
     with pytest.raises(ConfigError, match="needs -m"):

@@ -120,7 +120,7 @@ def test_sigterm_in_a_sweep_job_is_named_and_its_printed_command_resumes_that_jo
 
 WATCHED_SCRIPT = """
 import sys, time, torch
-from mscvp_lit.interrupts import InterruptWatch
+from mscvp_lit.app.interrupts import InterruptWatch
 torch.set_num_threads(1)
 InterruptWatch(stream=sys.stdout).install()
 a = torch.randn(2000, 2000)

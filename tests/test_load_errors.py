@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from torch.utils.data import DataLoader
 
-from mscvp_lit.cli import user_message
+from mscvp_lit.app.messages import user_message
+from mscvp_lit.app.preflight import check_levels
 from mscvp_lit.data import BadSampleWarning, DataFormatError, DTUTrainLayout, MVSDataset
 from mscvp_lit.data.synthetic import SyntheticParams, generate
 from mscvp_lit.errors import ConfigError
 from mscvp_lit.formats import read_image_size, read_pair_file, write_pfm
-from mscvp_lit.preflight import check_levels
 
 PARAMS = SyntheticParams(num_scenes=1, num_views=5, num_lights=4, height=32, width=40, seed=5)
 
@@ -119,7 +119,7 @@ def test_user_message_is_one_paragraph_with_the_fix(tmp_path: Path) -> None:
 
 
 def test_a_data_setting_that_cannot_work_is_a_config_error() -> None:
-    from mscvp_lit.preflight import check_run_inputs
+    from mscvp_lit.app.preflight import check_run_inputs
 
     class NoScans:
         def prepare_data(self) -> None:

@@ -66,7 +66,7 @@ def test_a_run_that_stops_at_start_up_leaves_no_run_dir(tmp_path: Path) -> None:
 
 
 def test_a_run_that_stops_later_records_the_error_in_its_log(tmp_path: Path) -> None:
-    from mscvp_lit import cli
+    from mscvp_lit.app.record import Progress, write_failure
 
     cfg = compose_app(["debug=smoke"], tmp_path)
     log_file = tmp_path / "mscvp_lit.log"
@@ -75,7 +75,7 @@ def test_a_run_that_stops_later_records_the_error_in_its_log(tmp_path: Path) -> 
     root = logging.getLogger()
     root.addHandler(handler)
     try:
-        cli._write_failure(cfg, ValueError("data file x.pfm is corrupt"), cli._Progress(committed=True))
+        write_failure(cfg, ValueError("data file x.pfm is corrupt"), Progress(committed=True))
     finally:
         root.removeHandler(handler)
         handler.close()
@@ -85,8 +85,8 @@ def test_a_run_that_stops_later_records_the_error_in_its_log(tmp_path: Path) -> 
 
 @pytest.mark.parametrize("committed", [False, True])
 def test_the_failure_record_of_a_single_run_needs_a_started_run(tmp_path: Path, committed: bool) -> None:
-    from mscvp_lit import cli
+    from mscvp_lit.app.record import Progress, write_failure
 
     cfg = compose_app(["debug=smoke"], tmp_path)
-    cli._write_failure(cfg, ValueError("bad"), cli._Progress(committed=committed))
+    write_failure(cfg, ValueError("bad"), Progress(committed=committed))
     assert (tmp_path / "metrics.json").is_file() == committed

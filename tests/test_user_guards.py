@@ -17,18 +17,20 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.errors import ConfigCompositionException
 
 from helpers import SHARED, compose_app
-from mscvp_lit import cli
-from mscvp_lit.checkpoints import FitExceptionCheckpoint, read_checkpoint
-from mscvp_lit.config import config_dir, validate_config
-from mscvp_lit.data.detect import recognise
-from mscvp_lit.errors import CheckpointError, ConfigError
-from mscvp_lit.run_guards import (
+from mscvp_lit.app import messages
+from mscvp_lit.app.record import Progress, write_failure
+from mscvp_lit.app.run import run
+from mscvp_lit.app.run_guards import (
     RunDirInUse,
     check_output_dir,
     check_run_mode,
     existing_results,
     keep_csv_history,
 )
+from mscvp_lit.checkpoints import FitExceptionCheckpoint, read_checkpoint
+from mscvp_lit.config import config_dir, validate_config
+from mscvp_lit.data.detect import recognise
+from mscvp_lit.errors import CheckpointError, ConfigError
 
 CONF = config_dir()
 
@@ -143,7 +145,7 @@ def test_table_without_multirun_gives_the_command(tmp_path: Path) -> None:
 def test_the_app_refuses_table_without_multirun_before_writing(tmp_path: Path) -> None:
     cfg = compose_app(["table=table3", "debug=smoke"], tmp_path / "run")  # hydra.overrides.task too
     with pytest.raises(ConfigError, match="python -m mscvp_lit -m table=table3 debug=smoke"):
-        cli.run(cfg)
+        run(cfg)
     assert not (tmp_path / "run").exists()
 
 
@@ -187,8 +189,8 @@ def test_the_refusal_keeps_the_earlier_metrics(tmp_path: Path) -> None:
     run_dir = _finished_run(tmp_path / "run")
     cfg = compose_app(["train=false"], run_dir)
     with pytest.raises(RunDirInUse):
-        cli.run(cfg)
-    cli._write_failure(cfg, RunDirInUse("in use"))
+        run(cfg)
+    write_failure(cfg, RunDirInUse("in use"))
     assert json.loads((run_dir / "metrics.json").read_text()) == {"status": "ok"}
     assert not (run_dir / "config_resolved.yaml").exists()
 
@@ -219,14 +221,14 @@ def test_interrupt_message_names_the_checkpoint_and_the_resume_command(tmp_path:
     saver = FitExceptionCheckpoint(tmp_path / "run" / "checkpoints")
     saver.ckpt_path.parent.mkdir(parents=True)
     saver.ckpt_path.write_bytes(b"x")
-    progress = cli._Progress(trainer=SimpleNamespace(global_step=7), callbacks=[saver])
-    line = cli.interrupt_message(cfg, progress)
+    progress = Progress(trainer=SimpleNamespace(global_step=7), callbacks=[saver])
+    line = messages.interrupt_message(cfg, progress)
     assert line.count("\n") == 0 and "interrupted at step 7" in line
     assert line.endswith(
         f"resume with: python -m mscvp_lit debug=smoke ckpt_path={saver.ckpt_path} "
         f"hydra.run.dir={tmp_path / 'run'}"
     )
-    nothing = cli.interrupt_message(cfg, cli._Progress())
+    nothing = messages.interrupt_message(cfg, Progress())
     assert "no checkpoint was written" in nothing
 
 
@@ -291,7 +293,7 @@ def test_nested_key_typos_get_the_right_override(override: str, expected: str) -
         pytest.raises(ConfigCompositionException) as info,
     ):
         compose("main", overrides=[override])
-    message = cli.describe_compose_error(info.value)
+    message = messages.describe_compose_error(info.value)
     assert expected in message and "+" not in message, message
 
 
@@ -330,11 +332,11 @@ def test_gpu_trainer_without_a_gpu(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
 def test_slurm_launcher_without_slurm(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr("shutil.which", lambda name: None)
-    message = cli.check_launcher(["-m", "table=table3", "hydra/launcher=slurm"])
+    message = messages.check_launcher(["-m", "table=table3", "hydra/launcher=slurm"])
     assert message is not None and "sbatch/srun are not on this machine's PATH" in message
-    assert cli.check_launcher(["-m", "hydra/launcher=local"]) is None
+    assert messages.check_launcher(["-m", "hydra/launcher=local"]) is None
     monkeypatch.setattr("shutil.which", lambda name: f"/usr/bin/{name}")
-    assert cli.check_launcher(["hydra/launcher=slurm"]) is None
+    assert messages.check_launcher(["hydra/launcher=slurm"]) is None
 
 
 def test_unwritable_output_dir_is_one_line(tmp_path: Path) -> None:
@@ -343,7 +345,7 @@ def test_unwritable_output_dir_is_one_line(tmp_path: Path) -> None:
     try:
         (blocker / "run").mkdir(parents=True)
     except OSError as err:
-        message = cli.describe_os_error(err)
+        message = messages.describe_os_error(err)
     assert str(blocker / "run") in message and "hydra.run.dir=DIR" in message
 
 
@@ -390,7 +392,7 @@ def test_plain_progress_lines(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from mscvp_lit.run_summary import cloud_warnings, print_summary
+    from mscvp_lit.app.run_summary import cloud_warnings, print_summary
 
     for name in ("points", "previews", "figures"):
         (tmp_path / name).mkdir()
@@ -432,7 +434,7 @@ def test_summary_ends_with_the_output_paths_and_warns_of_empty_clouds(
 
 
 def test_a_sparse_cloud_is_warned_with_the_check_that_thinned_it() -> None:
-    from mscvp_lit.run_summary import SPARSE_CLOUD_SHARE, cloud_warnings
+    from mscvp_lit.app.run_summary import SPARSE_CLOUD_SHARE, cloud_warnings
 
     settings = {"conf_threshold": 0.9, "reproj_px": 0.5, "rel_depth": 0.01, "min_views": 3}
     fusion = SimpleNamespace(preset="cvp", settings=SimpleNamespace(as_kwargs=lambda: settings))

@@ -11,13 +11,13 @@ job:
 # command that reruns only the rows that are not ok, and exit status 1 when one is not ok
 callbacks:
   sweep_report:
-    _target_: mscvp_lit.sweep_report.SweepReport
+    _target_: mscvp_lit.app.sweep_report.SweepReport
   # whether a single run's dir was there before Hydra made it (a run that stops at start-up removes
   # only a dir made for it)
   run_dir_probe:
-    _target_: mscvp_lit.run_guards.RunDirProbe
+    _target_: mscvp_lit.app.run_guards.RunDirProbe
 # the app writes the run's .hydra/ record itself once the run has passed its start-up checks
-# (mscvp_lit.run_guards.write_run_record), so that a refused run leaves an earlier record as it was
+# (mscvp_lit.app.run_guards.write_run_record), so that a refused run leaves an earlier record as it was
 output_subdir: null
 job_logging:
   root:

@@ -1,6 +1,6 @@
-"""``python -m mscvp_lit``: the Hydra app (see :mod:`mscvp_lit.cli`)."""
+"""``python -m mscvp_lit``: the Hydra app (see :mod:`mscvp_lit.app`)."""
 
-from mscvp_lit.cli import main
+from mscvp_lit.app.main import main
 
 if __name__ == "__main__":
     main()

@@ -25,9 +25,11 @@ from lightning.pytorch.plugins.io import TorchCheckpointIO
 from lightning.pytorch.trainer.states import TrainerFn
 from torch import nn
 
-from mscvp_lit.compat.checkpoint import FAITHFUL_NET_CONFIG
 from mscvp_lit.errors import CheckpointError
 from mscvp_lit.formats import atomic_open
+
+# the app config that evaluates a converted official checkpoint of each variant (python -m mscvp_lit.compat)
+FAITHFUL_NET_CONFIG = {"cvp_mvsnet": "cvp_official", "mscvp_mvsnet": "mscvp_official"}
 
 
 def _official_variant(state: Mapping[str, Any]) -> str | None:

@@ -125,10 +125,11 @@ def run_app(overrides: list[str]) -> dict[str, Any]:
     """Compose ``conf/main.yaml`` with ``overrides`` and run it like ``python -m mscvp_lit`` does."""
     from hydra import compose, initialize_config_dir
 
-    from mscvp_lit.cli import _quiet_libraries, run
+    from mscvp_lit.app.logs import quiet_libraries
+    from mscvp_lit.app.run import run
     from mscvp_lit.config import config_dir
 
-    _quiet_libraries()
+    quiet_libraries()
     for module in ("lightning", "torch.utils.data"):  # set-up notes of the libraries, not about the photos
         warnings.filterwarnings("ignore", category=UserWarning, module=module)
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3", job_name="reconstruct"):
@@ -199,7 +200,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from mscvp_lit.cli import describe_compose_error, user_message
+    from mscvp_lit.app.messages import describe_compose_error, user_message
     from mscvp_lit.errors import CheckpointError, ConfigError, DataFormatError
 
     run_dir = out / "run"

@@ -8,6 +8,7 @@ from typing import Any
 
 import torch
 
+from mscvp_lit.checkpoints import FAITHFUL_NET_CONFIG
 from mscvp_lit.compat.builders import faithful_network
 from mscvp_lit.compat.keys import check_variant
 from mscvp_lit.compat.model import official_to_project_state_dict
@@ -15,8 +16,6 @@ from mscvp_lit.formats import atomic_open
 
 # the LightningModule ``MVSModule`` holds the network as ``self.net``
 LIGHTNING_NET_PREFIX = "net."
-# the app config that evaluates a converted checkpoint of each variant
-FAITHFUL_NET_CONFIG = {"cvp_mvsnet": "cvp_official", "mscvp_mvsnet": "mscvp_official"}
 
 
 def load_official_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:

@@ -29,10 +29,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-import trimesh
 from scipy.spatial import cKDTree
 
 from mscvp_lit.errors import DataFormatError
+from mscvp_lit.evaluation.dtu_io import load_ply_points
 from mscvp_lit.formats import read_cam_file, read_pfm
 
 
@@ -187,9 +187,7 @@ def _check_cloud(
     pixels: int,
     near: float,
 ) -> CloudCheck:
-    vertices = np.asarray(
-        trimesh.load(_require(ply, "fused cloud"), process=False).vertices, dtype=np.float64
-    )
+    vertices = load_ply_points(_require(ply, "fused cloud"))
     entry = CloudCheck(
         ply=str(ply),
         points=len(vertices),

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import torch
 
+from mscvp_lit.app.run_summary import fewest_agreeing_views
 from mscvp_lit.export import (
     DTUEvaluator,
     RunLayout,
@@ -29,10 +30,9 @@ from mscvp_lit.export import (
     load_run_scan,
     run_scans,
 )
-from mscvp_lit.export.summary import finite_or_none
+from mscvp_lit.formats import finite_or_none
 from mscvp_lit.fusion.api import fusion_settings
 from mscvp_lit.fusion.presets import FUSION_PRESETS, FusionSettings, setting_flags
-from mscvp_lit.run_summary import fewest_agreeing_views
 
 EMPTY_CLOUD_STATUS = 3
 """The exit status when a fused cloud has no point."""

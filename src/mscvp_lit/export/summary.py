@@ -12,6 +12,7 @@ import numpy as np
 
 from mscvp_lit.export.scan_fusion import ScanFusion
 from mscvp_lit.formats import write_bytes_atomic
+from mscvp_lit.formats.json_values import finite_or_none
 
 METRIC_KEYS = ("acc", "comp", "overall")
 METRIC_PREFIXES = ("", "gt_")  # DTU metrics, GT-depth metrics
@@ -57,17 +58,6 @@ def write_metrics_json(
         content["views"] = dict(views)
     text = json.dumps(finite_or_none(content), indent=2, default=_json_default, allow_nan=False)
     write_bytes_atomic(path, (text + "\n").encode())
-
-
-def finite_or_none(value: Any) -> Any:
-    """NaN / inf floats become None (JSON null), recursively."""
-    if isinstance(value, dict):
-        return {k: finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [finite_or_none(v) for v in value]
-    if isinstance(value, float | np.floating) and not math.isfinite(float(value)):
-        return None
-    return value
 
 
 def _json_default(value: Any) -> Any:

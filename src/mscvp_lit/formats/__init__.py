@@ -6,7 +6,7 @@ Every reader validates what it reads and raises :class:`~mscvp_lit.errors.DataFo
 target and renames it into place, so an interrupted write never leaves a half-written file behind.
 
 ``atomic``: :func:`atomic_open`, :func:`write_bytes_atomic`, :func:`current_umask`. ``pfm``, ``cameras``, ``pairs``, ``images``,
-``scan_lists``, ``ply``: one format each.
+``scan_lists``, ``ply``: one format each; ``json_values``: :func:`finite_or_none` (NaN and inf as null).
 """
 
 from mscvp_lit.formats.atomic import atomic_open, current_umask, write_bytes_atomic
@@ -19,6 +19,7 @@ from mscvp_lit.formats.cameras import (
     write_cam_file,
 )
 from mscvp_lit.formats.images import read_image, read_image_size, write_image
+from mscvp_lit.formats.json_values import finite_or_none
 from mscvp_lit.formats.pairs import pair_line_numbers, read_pair_file, write_pair_file
 from mscvp_lit.formats.pfm import read_pfm, read_pfm_header, write_pfm
 from mscvp_lit.formats.ply import write_ply
@@ -30,6 +31,7 @@ __all__ = [
     "atomic_open",
     "check_camera",
     "current_umask",
+    "finite_or_none",
     "format_cam_file",
     "pair_line_numbers",
     "read_cam_file",
