@@ -1,4 +1,4 @@
-"""TestTimeExport driven by a real ``lightning.Trainer`` on CPU with a module that returns exact depth."""
+"""DepthMapExport driven by a real ``lightning.Trainer`` on CPU with a module that returns exact depth."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import trimesh
 from lightning.pytorch.loggers import WandbLogger
 from torch.utils.data import DataLoader, Dataset
 
-from mscvp_lit.callbacks import TestTimeExport
+from mscvp_lit.callbacks import DepthMapExport
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
 from mscvp_lit.evaluation.gt_depth import backproject_depth
@@ -136,7 +136,7 @@ def run_test(
     **writer_args: Any,
 ):
     out = tmp_path / "run"
-    writer = TestTimeExport(output_dir=str(out), fusion_overrides={"min_views": 2}, **writer_args)
+    writer = DepthMapExport(output_dir=str(out), fusion_overrides={"min_views": 2}, **writer_args)
     probe = FusionProbe(out)
     trainer = L.Trainer(
         accelerator="cpu",
@@ -248,9 +248,9 @@ def test_missing_dtu_ground_truth_fails_before_testing(tmp_path: Path) -> None:
 
 def test_bad_fusion_overrides_are_rejected(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown fusion_overrides"):
-        TestTimeExport(output_dir=str(tmp_path), fusion_overrides={"reproj": 1.0})
+        DepthMapExport(output_dir=str(tmp_path), fusion_overrides={"reproj": 1.0})
     with pytest.raises(ValueError, match="unknown fusion preset"):
-        TestTimeExport(output_dir=str(tmp_path), fusion="colmap")
+        DepthMapExport(output_dir=str(tmp_path), fusion="colmap")
 
 
 def test_config_instantiates_the_writer(tmp_path: Path) -> None:
@@ -261,7 +261,7 @@ def test_config_instantiates_the_writer(tmp_path: Path) -> None:
     config = OmegaConf.load(Path(__file__).resolve().parents[1] / "conf" / "callbacks" / "test_export.yaml")
     root = OmegaConf.create({"paths": {"output_dir": str(tmp_path)}, "data": {}, "seed": 3, "cb": config})
     writer = instantiate(root.cb.test_export)
-    assert isinstance(writer, TestTimeExport)
+    assert isinstance(writer, DepthMapExport)
     dynamic = instantiate(root.cb.test_export, fusion="dynamic", fusion_overrides={"conf_threshold": 0.5})
     assert (
         dynamic.fusion.settings.min_views == tuple(range(2, 11))
@@ -278,7 +278,7 @@ def test_two_processes_gather_to_rank_zero(tmp_path: Path) -> None:
     """Under DDP each process sees half of the views; rank 0 still writes and fuses all of them."""
     scenes = build_scans()
     out = tmp_path / "run"
-    writer = TestTimeExport(output_dir=str(out), fusion_overrides={"min_views": 2}, write_previews=False)
+    writer = DepthMapExport(output_dir=str(out), fusion_overrides={"min_views": 2}, write_previews=False)
     trainer = L.Trainer(
         accelerator="cpu",
         devices=2,
@@ -418,7 +418,9 @@ def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
     )
     assert writer.evaluator is None and (out / "points" / "scan1.ply").is_file()
     content = json.loads((out / "pointcloud_metrics.json").read_text())
-    assert set(content["scans"]["scan1"]) == {"num_views", "num_points"} and content["mean"] == {}
+    # the cloud's size and density only (no metric without an evaluator)
+    density = {"points_per_view", "fused_pixel_share", "confident_pixel_share"}
+    assert set(content["scans"]["scan1"]) == {"num_views", "num_points", *density} and content["mean"] == {}
     # no point-cloud metric; only the count of views with non-finite depth
     assert [key for key in trainer.callback_metrics if key.startswith("test/")] == ["test/nonfinite_views"]
     # scans named like DTU scans but no DTU ground truth: fused, not evaluated
@@ -427,9 +429,10 @@ def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
     assert set(json.loads((out / "pointcloud_metrics.json").read_text())["scans"]["scan2"]) == {
         "num_views",
         "num_points",
+        *density,
     }
     with pytest.raises(ValueError, match="unknown point-cloud evaluator 'dtu_gt'"):
-        TestTimeExport(output_dir=str(tmp_path), evaluator="dtu_gt")
+        DepthMapExport(output_dir=str(tmp_path), evaluator="dtu_gt")
 
 
 def test_dtu_evaluator_needs_dtu_scans(tmp_path: Path) -> None:
@@ -452,7 +455,7 @@ def test_dataset_without_the_export_interface_is_refused(tmp_path: Path) -> None
     trainer = L.Trainer(
         accelerator="cpu",
         logger=False,
-        callbacks=[TestTimeExport(output_dir=str(tmp_path / "run"))],
+        callbacks=[DepthMapExport(output_dir=str(tmp_path / "run"))],
         enable_progress_bar=False,
         enable_model_summary=False,
         default_root_dir=str(tmp_path),
@@ -464,7 +467,7 @@ def test_dataset_without_the_export_interface_is_refused(tmp_path: Path) -> None
 
 def test_test_loop_and_run_folder_give_the_same_scan(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The scan structure the test loop fuses equals the one read back from the run folder."""
-    import mscvp_lit.callbacks.test_export as test_export
+    import mscvp_lit.callbacks.depth_export as depth_export
     from mscvp_lit.export import fuse_and_evaluate, load_run_scan
 
     fused = {}
@@ -473,7 +476,7 @@ def test_test_loop_and_run_folder_give_the_same_scan(tmp_path: Path, monkeypatch
         fused[scan.scan] = scan
         return fuse_and_evaluate(scan, *args, **kwargs)
 
-    monkeypatch.setattr(test_export, "fuse_and_evaluate", spy)
+    monkeypatch.setattr(depth_export, "fuse_and_evaluate", spy)
     out, _, _, _ = run_test(tmp_path, build_scans(), write_previews=False, range_figures_per_scan=0)
     for name, live in fused.items():
         again = load_run_scan(out, name)

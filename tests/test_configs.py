@@ -57,7 +57,7 @@ def test_trainer_options_instantiate(tmp_path: Path, trainer: str) -> None:
 def test_default_callbacks_instantiate(tmp_path: Path) -> None:
     cfg = compose_app([], tmp_path)
     names = {type(c).__name__ for c in instantiate_collection(cfg, "callbacks")}
-    assert {"ModelCheckpoint", "TestTimeExport"} <= names
+    assert {"ModelCheckpoint", "DepthMapExport"} <= names
     assert names & {"RichProgressBar", "PlainProgress"}  # Rich on a terminal, plain lines otherwise
 
 

@@ -287,15 +287,15 @@ def test_bad_settings_are_reported(scene: dict) -> None:
 def test_export_records_and_cli_accept_the_preset(
     tmp_path: Path, scene: dict, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from mscvp_lit.callbacks import TestTimeExport
+    from mscvp_lit.callbacks import DepthMapExport
     from mscvp_lit.export import ScanViews, ViewRecord
     from mscvp_lit.export.__main__ import main as refuse
     from mscvp_lit.formats import CameraFile, write_cam_file, write_pair_file, write_pfm
 
-    writer = TestTimeExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"min_views": 2})
+    writer = DepthMapExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"min_views": 2})
     assert writer.fusion.settings == FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=2)
     with pytest.raises(ValueError, match="unknown fusion_overrides"):
-        TestTimeExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"reproj_px": 1.0})
+        DepthMapExport(output_dir=str(tmp_path), fusion="fusibile", fusion_overrides={"reproj_px": 1.0})
 
     views = list(range(len(scene["depths"])))
     arrays = ("depths", "confidences", "images", "intrinsics", "extrinsics")

@@ -1,7 +1,7 @@
 # Test-time export: PFM depth/confidence per view, PNG previews, depth-search-range figures (paper Fig. 3b),
 # fused point clouds per scan and their metrics (pointcloud_metrics.json).
 test_export:
-  _target_: mscvp_lit.callbacks.TestTimeExport
+  _target_: mscvp_lit.callbacks.DepthMapExport
   output_dir: ${paths.output_dir}
   # point-cloud evaluation of each fused scan (conf/schedule/<data>.yaml sets the data's):
   # dtu: DTU point clouds under dtu_gt_root (test/acc, comp, overall; none without dtu_gt_root)

@@ -1,5 +1,5 @@
 """Test-time callbacks: the export of depth / confidence maps, previews, fused clouds and their metrics."""
 
-from mscvp_lit.callbacks.test_export import TestTimeExport
+from mscvp_lit.callbacks.depth_export import DepthMapExport
 
-__all__ = ["TestTimeExport"]
+__all__ = ["DepthMapExport"]

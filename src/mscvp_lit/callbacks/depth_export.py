@@ -53,7 +53,7 @@ def _limits_batches(limit: object) -> bool:
     return isinstance(limit, int) or (isinstance(limit, float) and limit < 1.0)
 
 
-class TestTimeExport(L.Callback):
+class DepthMapExport(L.Callback):
     """Writes each tested view's files, fuses each scan into ``points/<scan>.ply`` and evaluates the clouds.
 
     Args:
@@ -76,8 +76,6 @@ class TestTimeExport(L.Callback):
         fusion_device: "auto" (the module's device), "cpu" or a torch device string.
         export_gipuma: also write a fusibile workspace per scan.
     """
-
-    __test__ = False  # not a pytest test class despite its name
 
     def __init__(
         self,
