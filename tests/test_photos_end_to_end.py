@@ -170,6 +170,27 @@ def test_reconstruct_without_a_checkpoint_says_to_pass_one(
     assert "--ckpt nope.ckpt: no such file" in capsys.readouterr().err
 
 
+def test_reconstruct_evaluates_its_checkpoint_without_the_datas_start_weights(tmp_path: Path) -> None:
+    """The app config reconstruct composes (no Hydra run, so every key counts as given) evaluates the
+    checkpoint: the data's default init_from (a training's start) must not make it refuse ckpt_path."""
+    from hydra import compose, initialize_config_dir
+
+    from mscvp_lit.app.start import start_weights
+    from mscvp_lit.config import config_dir
+    from mscvp_lit.errors import ConfigError
+
+    overrides = reconstruct.app_overrides(
+        tmp_path / "scene", tmp_path / "run", reconstruct.PACKAGED_CKPT, 2, 2
+    )
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose("main", overrides=overrides)
+        with_default = compose("main", overrides=[o for o in overrides if o != "init_from=null"])
+    assert cfg.init_from is None and start_weights(cfg, model=None) is None
+    assert with_default.init_from == "packaged:pretrain_matching"  # what the data alone would start from
+    with pytest.raises(ConfigError, match="both set"):
+        start_weights(with_default, model=None)
+
+
 @pytest.mark.slow
 def test_reconstruct_prints_the_paths_and_warns_on_an_empty_cloud(
     hololens_scene: tuple[Path, str], tmp_path: Path
@@ -209,3 +230,36 @@ def test_reconstruct_prints_the_paths_and_warns_on_an_empty_cloud(
     assert "warning: the fused cloud is empty" in result.stderr
     assert len(list((out / "run" / "depth" / "scene").glob("*.pfm"))) == 3
     assert json.loads((out / "reconstruct.json").read_text())["fused_points"] == 0
+
+
+# the frames the packaged weights never saw (their card: trained on views 0-55, held out 60-74, 56-59 the gap)
+UNSEEN_FRAMES = range(56, FRAMES)
+
+
+@pytest.mark.slow
+def test_reconstruct_with_no_flags_holds_against_the_sensor(tmp_path: Path) -> None:
+    """``python -m mscvp_lit.reconstruct`` with no flags on frames the packaged weights never saw, checked
+    against the sensor (``mscvp_lit.evaluation.sensor``): depth maps at the photo size and the fused cloud.
+    Targets (per view, as for ~80 photos): depth MAE <= 300 mm; >= 2500 points per view; median distance to
+    the sensor surface <= 50 mm with at least half of the points within 50 mm."""
+    from mscvp_lit.evaluation.sensor import check_reconstruction
+
+    need_frames()
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    for k in UNSEEN_FRAMES:
+        shutil.copy(SCAN / "blended_images" / f"{k:08d}.jpg", photos)
+    out = tmp_path / "out"
+    result = subprocess.run(
+        [sys.executable, "-m", "mscvp_lit.reconstruct", "--images", str(photos), "--out", str(out)],
+        cwd=REPO, env=cli_env(), capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S, check=False,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-4000:]
+    check = check_reconstruction(out, SCAN)
+    (cloud,) = check.clouds
+    print(json.dumps(check.to_dict()["clouds"]), check.depth_mae)  # pytest -s
+    assert check.views >= len(UNSEEN_FRAMES) - 2  # COLMAP registers (nearly) every frame
+    assert check.depth_mae is not None and check.depth_mae <= 300.0
+    assert cloud.points_per_view >= 2500
+    assert cloud.median_distance is not None and cloud.median_distance <= 50.0
+    assert cloud.share_near is not None and cloud.share_near >= 0.5

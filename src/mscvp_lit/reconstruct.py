@@ -110,6 +110,8 @@ def app_overrides(scene: Path, run_dir: Path, ckpt: Path, stage: int, total: int
         f"data.root={scene}",
         "train=false",
         f"ckpt_path={ckpt}",
+        # the data's default start weights (a training's init_from) have no part in evaluating a checkpoint
+        "init_from=null",
         f"paths.output_dir={run_dir}",
         "logger=none",
         "++trainer.enable_progress_bar=false",
