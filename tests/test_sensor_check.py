@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from mscvp_lit.errors import DataFormatError
-from mscvp_lit.evaluation.sensor import back_project, check_reconstruction, main, similarity_align
+from mscvp_lit.evaluation.sensor import (
+    back_project,
+    check_reconstruction,
+    main,
+    similarity_align,
+    similarity_from_cameras,
+)
 from mscvp_lit.formats import write_pfm, write_ply
 from mscvp_lit.formats.cameras import CameraFile, write_cam_file
 
@@ -74,6 +80,19 @@ def test_similarity_align_recovers_a_known_similarity() -> None:
     target = 2.5 * source @ rot.T + np.array([1.0, 2.0, 3.0])
     scale, found, shift = similarity_align(source, target)
     assert scale == pytest.approx(2.5) and np.allclose(found, rot) and np.allclose(shift, [1, 2, 3])
+
+
+def test_similarity_from_cameras_holds_for_a_straight_path() -> None:
+    """Centres on one line leave the roll about it open; the cameras' orientations fix it."""
+    frame_rot, frame_shift = rotation(np.array([0.2, 1.0, -0.4]), 0.9), np.array([5.0, 1.0, -2.0])
+    sensor, rec = [], []
+    for k in range(6):
+        rot, centre = rotation(np.array([0.0, 1.0, 0.1]), 0.04 * k), np.array([30.0 * k, 0.0, 0.0])
+        sensor.append(extrinsic(rot, centre))
+        rec.append(extrinsic(rot @ frame_rot.T, SCALE * frame_rot @ centre + frame_shift))
+    scale, found, shift = similarity_from_cameras(rec, sensor)
+    assert scale == pytest.approx(1 / SCALE) and np.allclose(found, frame_rot.T, atol=1e-9)
+    assert np.allclose(shift, -frame_rot.T @ frame_shift / SCALE)
 
 
 @pytest.mark.parametrize("depth_error", [0.0, 20.0])

@@ -2,7 +2,7 @@
 
 ``python -m mscvp_lit.reconstruct`` works in COLMAP's frame (arbitrary scale, origin and orientation). Where
 the photos come with a depth sensor's frames (cameras and depth maps in the BlendedMVS layout, e.g. a
-HoloLens or RGB-D capture), a similarity fitted on the camera centres (Umeyama) maps the reconstruction
+HoloLens or RGB-D capture), a similarity fitted on the cameras (orientations and centres) maps the reconstruction
 onto the sensor's frame, and then
 
 - every predicted depth pixel is back-projected with its COLMAP camera, moved into the sensor frame and
@@ -16,7 +16,8 @@ onto the sensor's frame, and then
 
 ``OUT`` is reconstruct's ``--out`` (``OUT/scene``: ``cams/``, ``source_images.txt``; ``OUT/run``: the
 depth maps and ``points/scene.ply``); ``SCAN`` holds ``cams/<photo stem>_cam.txt`` and
-``rendered_depth_maps/<photo stem>.pfm`` for the photos.
+``rendered_depth_maps/<photo stem>.pfm`` for the photos. The similarity takes its rotation from the
+cameras' orientations and its scale and shift from their centres (:func:`similarity_from_cameras`).
 """
 
 from __future__ import annotations
@@ -45,6 +46,24 @@ def similarity_align(source: np.ndarray, target: np.ndarray) -> tuple[float, np.
     rot = u @ flip @ vt
     scale = float(np.trace(np.diag(d) @ flip) / xs.var(0).sum())
     return scale, rot, mu_t - scale * rot @ mu_s
+
+
+def similarity_from_cameras(
+    source: Sequence[np.ndarray], target: Sequence[np.ndarray]
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """(s, R [3,3], t [3]) mapping the world of the ``source`` cameras onto that of the ``target`` ones
+    (world-to-camera [4,4] each, the same views in both): R is the chordal mean of the per-view rotations
+    R_target^T R_source, then s and t fit the camera centres. Unlike a fit on the centres alone it is
+    well posed for a nearly straight camera path (a hand-held sweep), whose roll about the path the
+    centres leave open."""
+    summed = sum(t[:3, :3].T @ s[:3, :3] for s, t in zip(source, target, strict=True))
+    u, _, vt = np.linalg.svd(np.asarray(summed))
+    rot = u @ np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
+    xs = np.array([camera_centre(e) for e in source]) @ rot.T
+    xt = np.array([camera_centre(e) for e in target])
+    xs_c, xt_c = xs - xs.mean(0), xt - xt.mean(0)
+    scale = float((xs_c * xt_c).sum() / max((xs_c**2).sum(), 1e-30))
+    return scale, rot, xt.mean(0) - scale * xs.mean(0)
 
 
 def camera_centre(extrinsic: np.ndarray) -> np.ndarray:
@@ -120,10 +139,7 @@ def check_reconstruction(out: Path, scan: Path, plys: Sequence[Path] = (), near:
         read_cam_file(_require(scan / "cams" / f"{Path(n).stem}_cam.txt", f"sensor camera of {n}"))
         for n in names
     ]
-    scale, rot, shift = similarity_align(
-        np.array([camera_centre(c.extrinsic) for c in ours]),
-        np.array([camera_centre(c.extrinsic) for c in theirs]),
-    )
+    scale, rot, shift = similarity_from_cameras([c.extrinsic for c in ours], [c.extrinsic for c in theirs])
 
     def to_sensor(points: np.ndarray) -> np.ndarray:
         return scale * points @ rot.T + shift
