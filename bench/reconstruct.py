@@ -44,7 +44,7 @@ class ReconstructSpec:
 
 def fusion_scan(fusion_views: int, sources: int, height: int, width: int, seed: int) -> ScanViews:
     """``fusion_views`` mutually consistent depth maps (one plane) with DTU-like cameras, random colours
-    and confidences uniform in [0.85, 1] (the ``cvp`` preset's 0.9 threshold keeps about two thirds)."""
+    and confidences uniform in [0.85, 1] (every pixel passes the ``photos`` preset's 0.6; the ``cvp`` preset's 0.9 keeps about two thirds)."""
     generator = torch.Generator().manual_seed(seed)
     intrinsics = dtu_intrinsics(height, width).expand(fusion_views, 3, 3)
     extrinsics = dtu_extrinsics(fusion_views)

@@ -99,8 +99,10 @@ def test_schedule_follows_the_data() -> None:
     for data in ("dtu", "blendedmvs", "mvsnet_folder"):
         real = compose_main(f"data={data}")
         assert real.trainer.max_epochs == 40, data
-        # DTU fuses as the paper and the released scripts do (fusibile); the others with the CVP filter
-        assert real.callbacks.test_export.fusion == ("fusibile" if data == "dtu" else "cvp"), data
+        # DTU fuses as the paper and the released scripts do (fusibile), own photos with the preset chosen on
+        # real frames, BlendedMVS with the CVP filter
+        expected = {"dtu": "fusibile", "mvsnet_folder": "photos"}.get(data, "cvp")
+        assert real.callbacks.test_export.fusion == expected, data
     assert compose_main("data=dtu", "trainer.max_epochs=3").trainer.max_epochs == 3
 
 

@@ -384,8 +384,8 @@ def test_stage_timer_gives_each_region_its_exclusive_time(monkeypatch: pytest.Mo
 def test_reconstruct_record_times_the_app_test_path_and_profiles_every_stage() -> None:
     record = run_reconstruct_view(ReconstructSpec(48, 64, fused_views=4), RunOptions(profile=True))
     # the own-photos settings of data=mvsnet_folder, the test step's BatchNorm and levels, 5 views per sample
-    assert record["epipolar_pixel_interval"] == 0.5 and record["fusion_preset"] == "cvp"
-    assert record["fusion_settings"]["conf_threshold"] == 0.9
+    assert record["epipolar_pixel_interval"] == 0.5 and record["fusion_preset"] == "photos"
+    assert record["fusion_settings"]["conf_threshold"] == 0.6
     assert record["views"] == 5 and record["levels"] == 3 and record["batchnorm"] == "batch"
     assert record["sources_per_view"] == 3 and record["points"] > 0
     network, fusion = record["per_stage"]["network"], record["per_stage"]["fusion_share"]

@@ -9,7 +9,7 @@ test_export:
   evaluator: gt_depth
   dtu_gt_root: ${oc.select:data.dtu_gt_root,null}
   # a fusion preset (mscvp_lit.fusion.FUSION_PRESETS; README "Fusion presets" lists their values):
-  #   geometric: cvp, mvsnet, dynamic, synthetic | fusibile: fusibile (Gipuma's fusibile rule, the paper's)
+  #   geometric: cvp, mvsnet, dynamic, synthetic, photos | fusibile: fusibile (Gipuma's fusibile rule, the paper's)
   fusion: cvp
   # settings replacing the preset's, e.g. {conf_threshold: 0.8, min_views: 2}; those of its method:
   #   geometric: conf_threshold, reproj_px, rel_depth, min_views

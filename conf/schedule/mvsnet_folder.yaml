@@ -13,3 +13,10 @@ epipolar_pixel_interval: 0.5
 # (experiments/README.md, "Pretraining that matches"). init_from=null trains from scratch, init_from=PATH
 # starts from other weights; a resume (ckpt_path=) or another network leaves it out.
 init_from: packaged:pretrain_matching
+# Own photos fuse with the `photos` preset (confidence >= 0.6, 1 px, 1 %, 2 agreeing sources): on 71
+# hand-held frames it keeps 14 % of the views' pixels at about the depth maps' own accuracy (median 81 mm
+# from the sensor surface), where the CVP filter (`cvp`, 0.9 / 0.5 px / 3) kept 0.04 % (experiments/README.md,
+# "A dense cloud from own photos"); callbacks.test_export.fusion=cvp for the few most confident points.
+callbacks:
+  test_export:
+    fusion: photos

@@ -17,6 +17,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import shlex
 import shutil
 import sys
@@ -101,6 +102,19 @@ def build_parser() -> argparse.ArgumentParser:
         help='more options of python -m mscvp_lit.colmap, e.g. --colmap="--matcher sequential"',
     )
     return parser
+
+
+def evaluation_levels(rows: int, card: Path = PACKAGED_CARD) -> int | None:
+    """Pyramid levels for depth maps of ``rows`` rows with the packaged weights: the count whose coarsest
+    level is nearest the one they trained at (128 rows, 3 levels: 32), so that DHS1 sees the scale it
+    learned and every finer level refines (3..7; None without the card's training size)."""
+    try:
+        info = json.loads(card.read_text())
+        trained_rows, trained_levels = int(info["trained_size"][0]), int(info["trained_levels"])
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return None
+    coarsest = trained_rows / 2 ** (trained_levels - 1)
+    return min(max(1 + round(math.log2(rows / coarsest)), 3), 7)
 
 
 def app_overrides(scene: Path, run_dir: Path, ckpt: Path, stage: int, total: int) -> list[str]:
@@ -208,8 +222,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     run_dir = out / "run"
     if run_dir.exists():  # a previous run's outputs (--overwrite)
         shutil.rmtree(run_dir)
+    levels = (
+        [] if args.ckpt or any(o.lstrip("+").startswith("model.test_num_levels=") for o in extra) else None
+    )
+    if levels is None:
+        count = evaluation_levels(int(str(summary["size"]).split("x")[1]))
+        levels = [] if count is None else [f"model.test_num_levels={count}"]
+        if count is not None:
+            print(
+                f"depth maps with {count} pyramid levels (the packaged weights' coarsest level at the size "
+                "they trained at; -- model.test_num_levels=N for another count)",
+                file=sys.stderr,
+            )
     try:
-        payload = run_app([*app_overrides(out / SCAN, run_dir, ckpt, stages, stages), *extra])
+        payload = run_app([*app_overrides(out / SCAN, run_dir, ckpt, stages, stages), *levels, *extra])
     except (ConfigError, DataFormatError, CheckpointError) as err:
         print(user_message(err), file=sys.stderr)
         return 2
@@ -233,7 +259,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "warning: the fused cloud is empty: no pixel's depth agreed across enough views. Likely "
             "causes: a checkpoint not trained for photos like these (try converted official DTU "
             "weights), or depth ranges that miss the scene (see the depth-range figures under "
-            f"{run_dir}); looser fusion: -- callbacks.test_export.fusion=mvsnet",
+            f"{run_dir}); looser fusion: -- callbacks.test_export.fusion=synthetic",
             file=sys.stderr,
         )
     summary.update(

@@ -166,6 +166,9 @@ FUSION_PRESETS: dict[str, FusionSettings] = {
     ),
     "fusibile": FusibileSettings(conf_threshold=0.8, disp_threshold=0.13, min_views=3),
     "synthetic": FusionThresholds(conf_threshold=0.5, reproj_px=2.0, rel_depth=0.05, min_views=2),
+    # own photos (data=mvsnet_folder): chosen on 71 real hand-held frames (experiments/README.md, "A dense
+    # cloud from own photos"): 14 % of the views' pixels at the depth maps' own accuracy
+    "photos": FusionThresholds(conf_threshold=0.6, reproj_px=1.0, rel_depth=0.01, min_views=2),
 }
 
 
