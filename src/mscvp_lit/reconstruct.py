@@ -222,13 +222,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     run_dir = out / "run"
     if run_dir.exists():  # a previous run's outputs (--overwrite)
         shutil.rmtree(run_dir)
-    levels = (
-        [] if args.ckpt or any(o.lstrip("+").startswith("model.test_num_levels=") for o in extra) else None
-    )
-    if levels is None:
+    levels: list[str] = []
+    user_levels = any(o.lstrip("+").startswith("model.test_num_levels=") for o in extra)
+    if not args.ckpt and not user_levels:
         count = evaluation_levels(int(str(summary["size"]).split("x")[1]))
-        levels = [] if count is None else [f"model.test_num_levels={count}"]
         if count is not None:
+            levels = [f"model.test_num_levels={count}"]
             print(
                 f"depth maps with {count} pyramid levels (the packaged weights' coarsest level at the size "
                 "they trained at; -- model.test_num_levels=N for another count)",
