@@ -183,14 +183,20 @@ def test_photos_get_the_levels_whose_coarsest_is_the_trained_one(tmp_path: Path)
     assert reconstruct.evaluation_levels(240, card) is None
 
 
-def test_reconstruct_evaluates_its_checkpoint_without_the_datas_start_weights(tmp_path: Path) -> None:
+def test_reconstruct_evaluates_its_checkpoint_without_the_datas_start_weights(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The app config reconstruct composes (no Hydra run, so every key counts as given) evaluates the
     checkpoint: the data's default init_from (a training's start) must not make it refuse ckpt_path."""
     from hydra import compose, initialize_config_dir
 
+    from mscvp_lit.app import context
     from mscvp_lit.app.start import start_weights
     from mscvp_lit.config import config_dir
     from mscvp_lit.errors import ConfigError
+
+    # as in reconstruct's process: no Hydra run (another test may have left Hydra's runtime config set)
+    monkeypatch.setattr(context, "hydra_config", lambda: None)
 
     overrides = reconstruct.app_overrides(
         tmp_path / "scene", tmp_path / "run", reconstruct.PACKAGED_CKPT, 2, 2
