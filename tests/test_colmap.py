@@ -19,6 +19,10 @@ from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env
 from mscvp_lit.colmap.__main__ import main
 from mscvp_lit.colmap.cameras import PhotoInfo, describe_groups, group_photos
 from mscvp_lit.colmap.scene import (
+    MVSNET_VIEW_ANGLES,
+    SIGMA1_DEG,
+    SIGMA2_DEG,
+    THETA0_DEG,
     SceneError,
     SparseScene,
     SparseView,
@@ -81,7 +85,9 @@ def fabricated_scene(folder: Path, angles: tuple[float, ...] = (-10, -5, 0, 5, 1
 # ----------------------------------------------------------------------------------------- pair score
 
 
-def test_pair_score_is_the_mvsnet_view_selection_score() -> None:
+@pytest.mark.parametrize("view_angles", [MVSNET_VIEW_ANGLES, (THETA0_DEG, SIGMA1_DEG, SIGMA2_DEG)])
+def test_pair_score_is_the_mvsnet_view_selection_score(view_angles: tuple[float, float, float]) -> None:
+    theta0, sigma1, sigma2 = view_angles
     # one point at the origin; the rays to the cameras are the cameras' angles apart
     angles = (0.0, 5.0, 15.0, -3.0)
     views = [
@@ -91,16 +97,40 @@ def test_pair_score_is_the_mvsnet_view_selection_score() -> None:
     views.append(
         SparseView("blind", Path("x"), intrinsic(), look_at(on_circle(40)), (HEIGHT, WIDTH), np.array([1]))
     )
-    scores = view_selection_scores(SparseScene(views, np.array([[0.0, 0, 0], [0, 0, 1]])))
+    scene = SparseScene(views, np.array([[0.0, 0, 0], [0, 0, 1]]))
+    scores = view_selection_scores(scene, theta0, sigma1, sigma2)
 
     def expected(theta: float) -> float:
-        sigma = 1.0 if theta <= 5 else 10.0
-        return math.exp(-((theta - 5) ** 2) / (2 * sigma**2))
+        sigma = sigma1 if theta <= theta0 else sigma2
+        return math.exp(-((theta - theta0) ** 2) / (2 * sigma**2))
 
     for i, j in [(0, 1), (0, 2), (1, 2), (0, 3), (1, 3), (2, 3)]:
         assert scores[i, j] == pytest.approx(expected(abs(angles[i] - angles[j])), abs=1e-9)
     assert np.allclose(scores, scores.T) and np.all(np.diag(scores) == 0)
     assert np.all(scores[4] == 0)  # shares no point with anyone
+    if view_angles != MVSNET_VIEW_ANGLES:
+        assert np.array_equal(scores, view_selection_scores(scene))  # the defaults
+
+
+def test_default_view_selection_takes_a_hand_held_sequences_near_frames() -> None:
+    """Frames 1 degree apart around one point: MVSNet's DTU angles pick sources 5+ frames away, the
+    default ones the frames 2-4 degrees away that real-frame training pairs have."""
+    views = [
+        SparseView(f"{k}", Path("x"), intrinsic(), look_at(on_circle(k)), (HEIGHT, WIDTH), np.array([0]))
+        for k in range(12)
+    ]
+    scene = SparseScene(views, np.zeros((1, 3)))
+    default = select_sources(view_selection_scores(scene), num_sources=2)
+    mvsnet = select_sources(view_selection_scores(scene, *MVSNET_VIEW_ANGLES), num_sources=2)
+    assert [j for j, _ in default[0]] == [3, 4]
+    assert [j for j, _ in mvsnet[0]] == [5, 6]
+
+
+def test_write_scene_refuses_non_positive_view_angles(tmp_path: Path) -> None:
+    scene = fabricated_scene(tmp_path)
+    with pytest.raises(SceneError, match=r"view angles .* got \(0\.0, 2\.0, 10\.0\)"):
+        write_scene(scene, tmp_path / "out", view_angles=(0.0, 2.0, 10.0))
+    assert not (tmp_path / "out").exists()
 
 
 def test_select_sources_best_first_positive_only_capped() -> None:

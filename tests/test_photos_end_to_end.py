@@ -228,6 +228,8 @@ def test_reconstruct_prints_the_paths_and_warns_on_an_empty_cloud(
         sys.executable, "-m", "mscvp_lit.reconstruct", "--images", str(SCAN / "blended_images"),
         "--out", str(out), "--ckpt", str(ckpt), f"--colmap=--sparse {scene / 'sparse'}",
         "--", "model/net=cvp_official", "++trainer.limit_test_batches=3", "data.test_resize=[128,192]",
+        # 3 depth maps, and cvp asks for 3 agreeing sources: no pixel can pass, whatever the weights
+        "callbacks.test_export.fusion=cvp",
     ]  # fmt: skip
     result = subprocess.run(
         command,
@@ -245,7 +247,9 @@ def test_reconstruct_prints_the_paths_and_warns_on_an_empty_cloud(
     lines = result.stdout.strip().splitlines()
     assert lines[0].startswith(f"scene:      {out / 'scene'}")
     assert lines[1] == f"depth maps: {out / 'run' / 'depth' / 'scene'}/*.pfm"
-    assert lines[2] == f"points:     {out / 'run' / 'points' / 'scene.ply'}  (0 points)"
+    assert lines[2] == (
+        f"points:     {out / 'run' / 'points' / 'scene.ply'}  (0 points, 0 per view, 0.00 % of the views' pixels)"
+    )
     assert "warning: the fused cloud is empty" in result.stderr
     assert len(list((out / "run" / "depth" / "scene").glob("*.pfm"))) == 3
     assert json.loads((out / "reconstruct.json").read_text())["fused_points"] == 0
@@ -258,9 +262,10 @@ UNSEEN_FRAMES = range(56, FRAMES)
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="issue targets not met yet: on 2026-12-25 the unseen views' depth MAE was 640 mm (target 300) and "
-    "the cloud's median distance 81 mm with 24 % within 50 mm (targets 50 mm, half); its size, 13947 points "
-    "per view, meets the target (experiments/README.md, 'Own photos at their own resolution')",
+    reason="issue targets not met yet: on 2026-12-25, with the view selection at (3, 2, 10) degrees, the unseen "
+    "views' depth MAE was 456 mm (target 300) and the cloud's median distance 77 mm with 28 % within 50 mm "
+    "(targets 50 mm, half); its size, 21704 points per view, meets the target (experiments/README.md, "
+    "'View selection for own photos')",
 )
 def test_reconstruct_with_no_flags_holds_against_the_sensor(tmp_path: Path) -> None:
     """``python -m mscvp_lit.reconstruct`` with no flags on the 75 frames, checked against the sensor

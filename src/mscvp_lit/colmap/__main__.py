@@ -39,7 +39,11 @@ from mscvp_lit.colmap.reconstruct import (
 from mscvp_lit.colmap.scene import (
     DEPTH_MARGIN,
     DEPTH_PERCENTILES,
+    MVSNET_VIEW_ANGLES,
     NUM_SOURCES,
+    SIGMA1_DEG,
+    SIGMA2_DEG,
+    THETA0_DEG,
     SceneError,
     check_output_dir,
     write_scene,
@@ -111,6 +115,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-image-size", type=int, default=-1, help="longest side of the written images")
     parser.add_argument(
         "--num-sources", type=int, default=NUM_SOURCES, help="source views per view in pair.txt"
+    )
+    parser.add_argument(
+        "--view-angles",
+        type=float,
+        nargs=3,
+        default=(THETA0_DEG, SIGMA1_DEG, SIGMA2_DEG),
+        metavar=("THETA0", "SIGMA1", "SIGMA2"),
+        help="pair.txt's view selection: the best triangulation angle and the fall-off below and above it "
+        f"(deg; MVSNet's DTU choice: {' '.join(f'{a:g}' for a in MVSNET_VIEW_ANGLES)})",
     )
     parser.add_argument(
         "--depth-percentiles", type=float, nargs=2, default=DEPTH_PERCENTILES, metavar=("LOW", "HIGH")
@@ -218,6 +231,7 @@ def build_scene(args: argparse.Namespace, progress: Progress) -> dict[str, Any]:
             depth_planes=args.depth_planes,
             percentiles=tuple(args.depth_percentiles),
             margin=tuple(args.depth_margin),
+            view_angles=tuple(args.view_angles),
             extra=add_model,
             progress=lambda done, count: progress.update(f"{done}/{count} views"),
         )

@@ -38,9 +38,14 @@ from mscvp_lit.formats import (
     write_pair_file,
 )
 
-THETA0_DEG = 5.0
-SIGMA1_DEG = 1.0
+# View selection: the angle at which a shared point counts most, and the fall-off below and above it
+# (degrees). MVSNet chose (5, 1, 10) for DTU's wide ring of cameras; on a hand-held sequence its steep near
+# side picks sources 6-9 frames away. (3, 2, 10) picks the baselines real-frame training pairs have and
+# cut the held-out depth error by a third (experiments/README.md, "View selection for own photos").
+THETA0_DEG = 3.0
+SIGMA1_DEG = 2.0
 SIGMA2_DEG = 10.0
+MVSNET_VIEW_ANGLES = (5.0, 1.0, 10.0)
 NUM_SOURCES = 10
 DEPTH_PERCENTILES = (1.0, 99.0)
 DEPTH_MARGIN = (0.5, 0.25)
@@ -87,11 +92,11 @@ def view_selection_scores(
     sigma1: float = SIGMA1_DEG,
     sigma2: float = SIGMA2_DEG,
 ) -> np.ndarray:
-    """[V, V] symmetric pair scores (zero diagonal): the usual MVSNet view selection.
+    """[V, V] symmetric pair scores (zero diagonal): MVSNet's view selection score.
 
     Every point seen by both views adds ``exp(-(theta - theta0)^2 / (2 sigma^2))``, theta the angle in
     degrees between the rays from the point to the two camera centres, sigma = sigma1 for
-    theta <= theta0 and sigma2 above.
+    theta <= theta0 and sigma2 above (defaults: see ``THETA0_DEG``; MVSNet's own are ``MVSNET_VIEW_ANGLES``).
     """
     num = len(scene.views)
     centres = np.stack([camera_centre(v.extrinsic) for v in scene.views]) if num else np.zeros((0, 3))
@@ -220,12 +225,13 @@ def write_scene(
     depth_planes: int = DTU_NUM_DEPTH_PLANES,
     percentiles: tuple[float, float] = DEPTH_PERCENTILES,
     margin: tuple[float, float] = DEPTH_MARGIN,
+    view_angles: tuple[float, float, float] = (THETA0_DEG, SIGMA1_DEG, SIGMA2_DEG),
     extra: Callable[[Path], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[int, list[tuple[int, float]]]:
     """Write ``scene`` to ``out`` (layout in the module docstring); returns the pair list written.
 
-    ``extra(tmp_dir)`` may add files before the folder is moved into place; ``progress(done, total)`` is
+    ``view_angles``: (theta0, sigma1, sigma2) of :func:`view_selection_scores`. ``extra(tmp_dir)`` may add files before the folder is moved into place; ``progress(done, total)`` is
     called after each view. Raises :class:`SceneError` for an unusable ``out`` or scene.
     """
     out = Path(out)
@@ -233,7 +239,10 @@ def write_scene(
     if depth_planes < 2:
         raise SceneError(f"depth planes must be >= 2, got {depth_planes}")
     ranges = depth_ranges(scene, percentiles, margin)
-    pairs = select_sources(view_selection_scores(scene), num_sources)
+    theta0, sigma1, sigma2 = view_angles
+    if not (theta0 > 0 and sigma1 > 0 and sigma2 > 0):
+        raise SceneError(f"view angles (theta0, sigma1, sigma2) must be > 0 degrees, got {view_angles}")
+    pairs = select_sources(view_selection_scores(scene, theta0, sigma1, sigma2), num_sources)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = _fresh_dir_next_to(out)
     try:
