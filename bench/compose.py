@@ -29,14 +29,20 @@ def available_net_configs() -> list[str]:
     return sorted(p.stem for p in (config_dir() / "model" / "net").glob("*.yaml"))
 
 
+# A forward record times one batch again and again: the feature cache would hand each run after the first
+# the features of the one before (a scan's test loop gets its hits from different samples instead).
+WITHOUT_FEATURE_CACHE = ("model.net.execution.feature_cache_bytes=null",)
+
+
 def build_net(net_config: str, overrides: Sequence[str] = ()) -> tuple[nn.Module, str]:
-    """``cfg.model.net`` for ``model/net=<net_config>`` plus ``overrides`` (random init), and how the test
-    step normalises its BatchNorm layers (``cfg.model.test_batchnorm``)."""
+    """``cfg.model.net`` for ``model/net=<net_config>`` plus ``overrides`` (random init; no feature cache,
+    ``WITHOUT_FEATURE_CACHE``), and how the test step normalises its BatchNorm layers
+    (``cfg.model.test_batchnorm``)."""
     if net_config not in available_net_configs():
         raise ValueError(
             f"no network config conf/model/net/{net_config}.yaml; available: {available_net_configs()}"
         )
-    cfg = compose_main([f"model/net={net_config}", *overrides])
+    cfg = compose_main([f"model/net={net_config}", *WITHOUT_FEATURE_CACHE, *overrides])
     return hydra.utils.instantiate(cfg.model.net), str(cfg.model.test_batchnorm)
 
 

@@ -29,6 +29,9 @@ from mscvp_lit.colmap.scene import NUM_SOURCES
 from mscvp_lit.config import instantiate_node
 from mscvp_lit.export import ScanFusion, ScanViews
 from mscvp_lit.models.network import PyramidMVSNet
+from mscvp_lit.types import MVSBatch
+
+MVSNET_FOLDER = ("data=mvsnet_folder",)
 
 
 @dataclass(frozen=True)
@@ -39,7 +42,7 @@ class ReconstructSpec:
     height: int
     width: int
     fused_views: int = NUM_SOURCES + 1
-    overrides: tuple[str, ...] = ("data=mvsnet_folder",)
+    overrides: tuple[str, ...] = MVSNET_FOLDER
 
 
 def fusion_scan(fusion_views: int, sources: int, height: int, width: int, seed: int) -> ScanViews:
@@ -63,6 +66,40 @@ def fusion_scan(fusion_views: int, sources: int, height: int, width: int, seed: 
     )
 
 
+class ScanWalk:
+    """Samples as a scan's test loop meets them: sample k holds images k .. k+V-1 (reference first), so
+    each new sample brings one image the samples before did not have, as a hand-held sequence whose
+    sources are the neighbouring frames does. Cameras and depth range are ``first``'s throughout."""
+
+    def __init__(self, first: MVSBatch) -> None:
+        self.first = first
+        self.views = first["images"].shape[1]
+        self.count = 0
+        self._images: dict[int, torch.Tensor] = {}
+
+    def _image(self, k: int) -> torch.Tensor:
+        if k not in self._images:
+            generator = torch.Generator().manual_seed(10_000 + k)
+            image = torch.rand(self.first["images"].shape[2:], generator=generator)
+            self._images[k] = image.to(self.first["images"].device)
+        return self._images[k]
+
+    def next_sample(self) -> MVSBatch:
+        """The next sample ([1, V, 3, H, W] images; the other entries ``first``'s)."""
+        images = torch.stack([self._image(self.count + v) for v in range(self.views)]).unsqueeze(0)
+        self._images.pop(self.count - 1, None)
+        self.count += 1
+        return {**self.first, "images": images}  # type: ignore[typeddict-item]
+
+    @staticmethod
+    def cache_counts(net: PyramidMVSNet) -> dict[str, Any]:
+        """The network's feature cache: its byte budget and the images it served and computed."""
+        cache = net.feature_cache
+        if cache is None:
+            return {"max_bytes": None}
+        return {"max_bytes": cache.max_bytes, "hits": cache.hits, "misses": cache.misses}
+
+
 def run_reconstruct_view(spec: ReconstructSpec, options: RunOptions) -> dict[str, Any]:
     """Seconds per view of the test step plus fusion / ``fused_views``; with ``options.profile`` also
     the per-stage split (:mod:`bench.stages`) of more runs after the timed ones, and the top operators.
@@ -75,7 +112,9 @@ def run_reconstruct_view(spec: ReconstructSpec, options: RunOptions) -> dict[str
     dtype = net.execution.inference_dtype or "float32"
     require_native(DTYPES[dtype], device)
     views = int(cfg.data.test_views)
-    batch = dtu_like_batch(spec.height, spec.width, views, batch_size=1, seed=options.seed, device=device)
+    walk = ScanWalk(
+        dtu_like_batch(spec.height, spec.width, views, batch_size=1, seed=options.seed, device=device)
+    )
     export = cfg.callbacks.test_export
     overrides = OmegaConf.to_container(export.fusion_overrides) if export.fusion_overrides else None
     fusion = ScanFusion.from_config(str(export.fusion), overrides)  # type: ignore[arg-type]
@@ -84,7 +123,7 @@ def run_reconstruct_view(spec: ReconstructSpec, options: RunOptions) -> dict[str
 
     def depth_map() -> torch.Tensor:
         with torch.inference_mode():
-            return module.evaluate(batch, num_levels=module.test_num_levels)["depth"]
+            return module.evaluate(walk.next_sample(), num_levels=module.test_num_levels)["depth"]
 
     def fuse() -> int:
         return len(fusion.fuse(scan, device)[0])
@@ -123,6 +162,7 @@ def run_reconstruct_view(spec: ReconstructSpec, options: RunOptions) -> dict[str
         "fused_views": spec.fused_views,
         "sources_per_view": sources,
         "points": points,
+        "feature_cache": walk.cache_counts(net),
         "per_stage": {
             "network": {
                 "seconds": network.seconds,

@@ -11,11 +11,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from bench.compose import WITHOUT_FEATURE_CACHE
 from bench.forward import ForwardSpec, RunOptions, run_feature_variants, run_forward
 from bench.loader import LoaderSpec, run_loader
 from bench.machine import GemmSpec, run_gemm_peak
 from bench.pointclouds import EvalSpec, FusionSpec, run_dtu_eval, run_fusion
-from bench.reconstruct import ReconstructSpec, run_reconstruct_view
+from bench.reconstruct import MVSNET_FOLDER, ReconstructSpec, run_reconstruct_view
 from bench.train import TrainSpec, run_train_step
 
 SELFTEST_PREFIX = "selftest_"
@@ -86,6 +87,20 @@ RECORDS: tuple[Record, ...] = (
     Record(
         "reconstruct_view_384x256",
         lambda options: run_reconstruct_view(ReconstructSpec(256, 384), options),
+    ),
+    # the same without the feature cache, to show what it saves in one run on one machine
+    Record(
+        "reconstruct_view_384x256_no_feature_cache",
+        lambda options: run_reconstruct_view(
+            ReconstructSpec(256, 384, overrides=(*MVSNET_FOLDER, *WITHOUT_FEATURE_CACHE)), options
+        ),
+    ),
+    # as python -m mscvp_lit.reconstruct runs the packaged weights on ~255-row photos: 4 levels
+    Record(
+        "reconstruct_view_384x256_4_levels",
+        lambda options: run_reconstruct_view(
+            ReconstructSpec(256, 384, overrides=(*MVSNET_FOLDER, "model.test_num_levels=4")), options
+        ),
     ),
     # tiny versions for the test suite
     Record("selftest_machine_gemm_peak", lambda options: run_gemm_peak(GemmSpec(size=64), options)),

@@ -23,6 +23,7 @@ from mscvp_lit.models.components.cost_volume import CostVolume
 from mscvp_lit.models.components.features import FeatureExtractor, extract_tiled, image_pyramid
 from mscvp_lit.models.components.unet import regularize_in_row_bands
 from mscvp_lit.models.components.warping import HomographyWarper
+from mscvp_lit.models.feature_cache import FeatureCache
 
 MEMORY_FORMATS = ("auto", "channels_last", "contiguous")
 INFERENCE_DTYPES: dict[str | None, torch.dtype | None] = {
@@ -54,6 +55,9 @@ class ExecutionSettings:
     inference_dtype: "bfloat16" or "float16" runs the learned layers (feature extractor, UNets, AUF
         head) under autocast of that dtype in inference; None or "float32": no autocast. Training
         precision is the trainer's (``trainer.precision``).
+    feature_cache_bytes: in inference, keep the pyramid features of recently seen images up to this many
+        bytes and reuse them for a later sample holding the same pixels (a scan's test loop shows each
+        image about five times; :mod:`~mscvp_lit.models.feature_cache`). None: compute every time.
     """
 
     max_feature_pixels: int | None = 2**18
@@ -61,6 +65,7 @@ class ExecutionSettings:
     max_unet_elements: int | None = 2**25
     memory_format: str = "auto"
     inference_dtype: str | None = None
+    feature_cache_bytes: int | None = None
 
     def __post_init__(self) -> None:
         if self.memory_format not in MEMORY_FORMATS:
@@ -69,7 +74,7 @@ class ExecutionSettings:
             raise ValueError(
                 f"inference_dtype must be one of {list(INFERENCE_DTYPES)}, got {self.inference_dtype!r}"
             )
-        for name in ("max_feature_pixels", "max_warp_elements", "max_unet_elements"):
+        for name in ("max_feature_pixels", "max_warp_elements", "max_unet_elements", "feature_cache_bytes"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
                 raise ValueError(f"{name} must be a positive integer or null, got {value!r}")
@@ -86,6 +91,8 @@ class Executor:
 
     def __init__(self, settings: ExecutionSettings) -> None:
         self.settings = settings
+        size = settings.feature_cache_bytes
+        self.feature_cache = FeatureCache(size) if size is not None else None
 
     @contextlib.contextmanager
     def learned_layers(self, device: torch.device) -> Iterator[None]:
@@ -106,6 +113,13 @@ class Executor:
             num_levels tensors [N, C, H_l, W_l], contiguous float32 (warping samples them with a
             float32 grid, as autocast does for ``grid_sample``).
         """
+        if self.feature_cache is not None and inference():
+            return self.feature_cache.features(
+                extractor, images, num_levels, lambda batch: self._features(extractor, batch, num_levels)
+            )
+        return self._features(extractor, images, num_levels)
+
+    def _features(self, extractor: FeatureExtractor, images: Tensor, num_levels: int) -> list[Tensor]:
         tile = self.settings.max_feature_pixels if inference() else None
         channels_last = self.settings.channels_last(images.device)
         features = []

@@ -24,6 +24,7 @@ from mscvp_lit.models.components.unet import (
 )
 from mscvp_lit.models.components.warping import HomographyWarper
 from mscvp_lit.models.execution import ExecutionSettings, Executor
+from mscvp_lit.models.feature_cache import FeatureCache
 from mscvp_lit.models.plan import HypothesisPlan
 from mscvp_lit.types import LevelOutput, NetworkOutput
 
@@ -192,6 +193,11 @@ class PyramidMVSNet(nn.Module):
             with self._executor.learned_layers(logits.device):
                 output["auf_confidence"], output["auf_sigma"] = self.auf(logits)
         return output
+
+    @property
+    def feature_cache(self) -> FeatureCache | None:
+        """The inference feature cache (``execution.feature_cache_bytes``; None when off)."""
+        return self._executor.feature_cache
 
     def extract_features(self, images: Tensor, num_levels: int) -> list[Tensor]:
         """Features of every pyramid level, finest first, as the forward computes them.

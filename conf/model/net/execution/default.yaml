@@ -12,3 +12,6 @@ max_unet_elements: 33554432
 memory_format: auto
 # bfloat16 / float16: the learned layers run under autocast in inference (geometry and softmax stay float32)
 inference_dtype: null
+# in inference, reuse the pyramid features of images seen in recent samples (a scan's test loop shows each
+# image about five times), up to this many bytes; null: compute them for every sample
+feature_cache_bytes: 536870912
