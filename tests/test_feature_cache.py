@@ -130,6 +130,17 @@ def test_training_never_uses_the_cache() -> None:
     assert (net.feature_cache.hits, net.feature_cache.misses, len(net.feature_cache)) == (0, 0, 0)
 
 
+def test_going_back_to_training_empties_the_cache() -> None:
+    net = _net(2**26)
+    with torch.inference_mode():
+        net(*next(_walk()))
+    assert net.feature_cache is not None and len(net.feature_cache) == 3
+    net.eval()
+    assert len(net.feature_cache) == 3
+    net.train()
+    assert len(net.feature_cache) == 0
+
+
 def test_the_app_config_turns_the_cache_on() -> None:
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         cfg = compose("main")

@@ -199,6 +199,13 @@ class PyramidMVSNet(nn.Module):
         """The inference feature cache (``execution.feature_cache_bytes``; None when off)."""
         return self._executor.feature_cache
 
+    def train(self, mode: bool = True) -> PyramidMVSNet:
+        """``nn.Module.train``; entering training also empties the feature cache, so that the features of
+        the last validation do not hold memory while the network trains."""
+        if mode and self._executor.feature_cache is not None:
+            self._executor.feature_cache.clear()
+        return super().train(mode)
+
     def extract_features(self, images: Tensor, num_levels: int) -> list[Tensor]:
         """Features of every pyramid level, finest first, as the forward computes them.
 
