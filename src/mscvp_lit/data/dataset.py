@@ -31,6 +31,7 @@ from torch.utils.data import Dataset
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.formats import DTU_NUM_DEPTH_PLANES, read_image, read_pfm
 
+from .file_checks import check_depth_values
 from .samples import (
     BadSampleWarning,
     DepthPolicy,
@@ -38,7 +39,6 @@ from .samples import (
     Sample,
     SampleIndex,
     Validation,
-    check_depth_values,
 )
 from .transforms import SizeFit, ViewTransform
 

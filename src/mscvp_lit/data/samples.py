@@ -30,21 +30,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-import numpy as np
-
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.formats import (
     CameraFile,
     pair_line_numbers,
     read_cam_file,
-    read_image,
-    read_image_size,
     read_pair_file,
-    read_pfm,
-    read_pfm_header,
 )
 
-from .transforms import SizeFit, ViewTransform
+from .file_checks import check_depth_file, check_image_file, principal_point_problem, source_size_problem
+from .transforms import ViewTransform
 
 if TYPE_CHECKING:
     from .layout import Layout
@@ -55,8 +50,6 @@ OnBadSample = Literal["error", "skip"]
 Validation = Literal["quick", "full"]
 DepthPolicy = Literal["required", "optional", "none"]
 MAX_WARNINGS = 20
-# a source view of another size is refused when fitting it to its reference would crop away more than this
-MIN_KEPT_FRACTION = 0.5
 
 
 class BadSampleWarning(UserWarning):
@@ -70,41 +63,6 @@ class Sample:
     scan: str
     light: int | None
     view_ids: tuple[int, ...]
-
-
-def check_depth_values(path: Path, depth: np.ndarray) -> None:
-    """Raise :class:`DataFormatError` when a depth map holds NaN, inf or negative values."""
-    bad = ~np.isfinite(depth)
-    if bad.any():
-        raise DataFormatError(path, f"depth map holds {int(bad.sum())} NaN/inf values")
-    negative = depth < 0
-    if negative.any():
-        raise DataFormatError(
-            path, f"depth map holds {int(negative.sum())} negative values (min {depth.min()})"
-        )
-
-
-def _check_image(path: Path, full: bool) -> tuple[int, int]:
-    if not path.is_file():
-        raise DataFormatError(path, "image file does not exist")
-    if full:
-        return read_image(path).shape[:2]
-    return read_image_size(path)
-
-
-def _check_depth(path: Path, full: bool) -> tuple[int, int]:
-    if not path.is_file():
-        raise DataFormatError(path, "depth map does not exist")
-    if full:
-        depth = read_pfm(path)
-        if depth.ndim != 2:
-            raise DataFormatError(path, f"depth map must have 1 channel, found {depth.shape[2]}")
-        check_depth_values(path, depth)
-        return depth.shape
-    height, width, channels = read_pfm_header(path)
-    if channels != 1:
-        raise DataFormatError(path, f"depth map must have 1 channel (Pf), found {channels} (PF)")
-    return height, width
 
 
 class SampleIndex:
@@ -322,9 +280,9 @@ class SampleIndex:
         depth_paths = set()
         if self.has_depth:
             depth_paths = {self.layout.depth_file(s.scan, s.view_ids[0]) for s in candidates}
-        image_sizes = self._run_checks(sorted(image_paths), lambda p: _check_image(p, full))
+        image_sizes = self._run_checks(sorted(image_paths), lambda p: check_image_file(p, full))
         depth_sizes = self._run_checks(
-            sorted(p for p in depth_paths if p is not None), lambda p: _check_depth(p, full)
+            sorted(p for p in depth_paths if p is not None), lambda p: check_depth_file(p, full)
         )
         kept = []
         for sample in candidates:
@@ -365,17 +323,11 @@ class SampleIndex:
             if isinstance(size, DataFormatError):
                 return size
             sizes.append(size)
-            camera = self.cameras[self.layout.camera_file(sample.scan, view)]
-            k = camera.intrinsic
+            camera_path = self.layout.camera_file(sample.scan, view)
+            problem = principal_point_problem(camera_path, self.cameras[camera_path].intrinsic, size, path)
+            if problem is not None:
+                return problem
             height, width = size
-            if not (0 < k[0, 2] < width and 0 < k[1, 2] < height):
-                return DataFormatError(
-                    self.layout.camera_file(sample.scan, view),
-                    f"principal point ({k[0, 2]:.1f}, {k[1, 2]:.1f}) lies outside the {width}x{height} image "
-                    f"{path.name}: K is for a different image size",
-                    hint="write K for the image's own size (scale its first two rows with the image), "
-                    "or set data.on_bad_sample=skip",
-                )
             try:
                 self.transform.output_size(height, width)
             except ValueError as err:
@@ -383,20 +335,10 @@ class SampleIndex:
                 return DataFormatError(path, str(err), hint=f"make {crop} fit the image (or {crop}=null)")
         ref_path = self.layout.image_file(sample.scan, sample.view_ids[0], sample.light)
         for view, size in zip(sample.view_ids[1:], sizes[1:], strict=True):
-            if size == sizes[0]:
-                continue
-            fit = SizeFit.create(*size, sizes[0])
-            if fit.kept_fraction < MIN_KEPT_FRACTION:
-                path = self.layout.image_file(sample.scan, view, sample.light)
-                return DataFormatError(
-                    path,
-                    f"source view {view} is {size[1]}x{size[0]}, its reference view {sample.view_ids[0]} "
-                    f"({ref_path.name}) {sizes[0][1]}x{sizes[0][0]}: brought to the reference's size it "
-                    f"would keep only {100 * fit.kept_fraction:.0f} % of its image (the aspect ratios differ)",
-                    hint="write the scene's views in one orientation and aspect ratio (python -m "
-                    "mscvp_lit.colmap writes one size per scene), or set data.on_bad_sample=skip to leave "
-                    "out the samples that mix them",
-                )
+            path = self.layout.image_file(sample.scan, view, sample.light)
+            problem = source_size_problem(path, view, size, sample.view_ids[0], ref_path, sizes[0])
+            if problem is not None:
+                return problem
         if self.has_depth:
             depth_path = self.layout.depth_file(sample.scan, sample.view_ids[0])
             assert depth_path is not None
