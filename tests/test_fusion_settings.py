@@ -1,4 +1,4 @@
-"""A fusion setting is declared once, by the settings dataclasses (``fusion/presets.py``): the keywords of
+"""A fusion setting is declared once, by the methods' settings dataclasses (``presets.SETTINGS_CLASSES``): the keywords of
 ``fuse``, the options of the re-fuse command, the config comment and the README agree with them, and
 the preset values are stated only by the code (the README table is checked against it)."""
 
@@ -42,7 +42,7 @@ def test_fusion_modules_import_each_other_without_a_cycle_and_not_export() -> No
     graph = {f"mscvp_lit.fusion.{p.stem}": package_imports(p) for p in FUSION.glob("*.py")}
     assert not any(m.startswith("mscvp_lit.export") for deps in graph.values() for m in deps)
     inner = {m: {d for d in deps if d in graph} for m, deps in graph.items()}
-    assert "mscvp_lit.fusion.rules" in inner["mscvp_lit.fusion.presets"]  # the graph is read
+    assert "mscvp_lit.fusion.consistency" in inner["mscvp_lit.fusion.presets"]  # the graph is read
 
     def reaches(start: str, target: str, seen: set[str]) -> bool:
         return any(d == target or (d not in seen and reaches(d, target, seen | {d})) for d in inner[start])
@@ -166,3 +166,38 @@ def test_readme_table_states_the_presets_of_the_code() -> None:
     table = preset_table()
     assert table.count("\n") == len(FUSION_PRESETS) + 1
     assert table in readme, f"README.md 'Fusion presets': replace the table with\n{table}"
+
+
+def test_a_settings_object_fuses_itself_through_fuse_with() -> None:
+    """``fuse_with`` dispatches on the settings object alone: a new method needs no change there."""
+    import numpy as np
+    import torch
+
+    from mscvp_lit.fusion import fuse_with, prepare_inputs
+    from mscvp_lit.fusion.settings import MethodSettings
+
+    calls = []
+
+    @dataclasses.dataclass(frozen=True)
+    class EveryPixel(MethodSettings):
+        method = "every_pixel"
+        needs_pairs = True
+        conf_threshold: float = 0.0
+
+        def fuse(self, inputs, pairs):  # type: ignore[no-untyped-def]
+            calls.append(pairs)
+            points = inputs.depths.reshape(-1, 1).repeat(1, 3).cpu().numpy().astype(np.float32)
+            return points, np.zeros_like(points, dtype=np.uint8)
+
+    depths = torch.full((2, 3, 4), 5.0)
+    inputs = prepare_inputs(
+        depths, torch.ones(2, 3, 4), torch.eye(3).expand(2, 3, 3), torch.eye(4).expand(2, 4, 4), None
+    )
+    points, _ = fuse_with(EveryPixel(), inputs, [[1], [0]])
+    assert calls == [[[1], [0]]] and points.shape == (24, 3)
+    with pytest.raises(ValueError, match="the every_pixel method needs pairs"):
+        fuse_with(EveryPixel(), inputs, None)
+    with pytest.raises(ValueError, match="preset 'cvp' needs pairs"):
+        fuse_with(fusion_preset("cvp"), inputs, None, preset="cvp")
+    with pytest.raises(ValueError, match=r"pairs\[0\] names source index 7"):
+        fuse_with(EveryPixel(), inputs, [[7], [0]])

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from mscvp_lit.export.scan import ScanViews
-from mscvp_lit.fusion import FusionSettings, fuse, fusion_preset, write_gipuma_workspace
+from mscvp_lit.fusion import FusionSettings, fuse_with, fusion_preset, prepare_inputs, write_gipuma_workspace
 
 
 @dataclass(frozen=True)
@@ -37,16 +37,15 @@ class ScanFusion:
         def tensor(array: np.ndarray) -> torch.Tensor:
             return torch.from_numpy(array).to(device)
 
-        return fuse(
+        images = None if scan.images is None else tensor(scan.images)
+        inputs = prepare_inputs(
             tensor(scan.depths),
             tensor(scan.confidences),
             tensor(scan.intrinsics),
             tensor(scan.extrinsics),
-            scan.sources,
-            None if scan.images is None else tensor(scan.images),
-            preset=self.preset,
-            **self.settings.as_kwargs(),  # type: ignore[arg-type]
+            images,
         )
+        return fuse_with(self.settings, inputs, scan.sources, preset=self.preset)
 
     def write_gipuma_workspace(self, scan: ScanViews, folder: Path) -> Path:
         """A fusibile workspace of the scan (depths below the preset's confidence threshold zeroed)."""

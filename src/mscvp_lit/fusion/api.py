@@ -1,7 +1,8 @@
-"""The one fusion entry point: :func:`fuse` runs a named preset's method with its thresholds.
+"""The fusion entry points: :func:`fuse` runs a named preset's method with its thresholds given as
+keywords; :func:`fuse_with` runs a settings object (each method's settings class fuses).
 
-Its keywords after ``preset`` are the settings of the methods (``setting_names()``, declared by the
-settings dataclasses in ``presets.py``); ``tests/test_fusion_settings.py`` checks that they agree."""
+The keywords of :func:`fuse` after ``preset`` are the settings of the methods (``setting_names()``,
+declared by the settings dataclasses); ``tests/test_fusion_settings.py`` checks that they agree."""
 
 from __future__ import annotations
 
@@ -9,10 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mscvp_lit.fusion.consistency import fuse_geometric
-from mscvp_lit.fusion.fusibile import fuse_fusibile
-from mscvp_lit.fusion.inputs import ArrayLike, check_pairs, prepare_inputs
-from mscvp_lit.fusion.presets import FusibileSettings, FusionSettings, fusion_preset, setting_names
+from mscvp_lit.fusion.inputs import ArrayLike, FusionInputs, check_pairs, prepare_inputs
+from mscvp_lit.fusion.presets import FusionSettings, fusion_preset
 
 
 def fusion_settings(preset: str = "cvp", **overrides: object) -> FusionSettings:
@@ -55,16 +54,31 @@ def fuse(
         points [N,3] float32 world coordinates, colors [N,3] uint8 (numpy). Work runs on the device of
         ``depths`` (a CUDA tensor fuses on that GPU).
     """
-    # the keywords named like a setting (all of them, see the module docstring), before any other local
-    overrides = {name: value for name, value in locals().items() if name in setting_names()}
+    overrides = {
+        "conf_threshold": conf_threshold,
+        "reproj_px": reproj_px,
+        "rel_depth": rel_depth,
+        "min_views": min_views,
+        "disp_threshold": disp_threshold,
+        "shared_intrinsics": shared_intrinsics,
+        "image_rows": image_rows,
+    }
     settings = fusion_settings(preset, **overrides)
     inputs = prepare_inputs(depths, confidences, intrinsics, extrinsics, images)
-    num_views = inputs.depths.shape[0]
-    if isinstance(settings, FusibileSettings):
-        if pairs is not None:
-            check_pairs(pairs, num_views)
-        result = fuse_fusibile(inputs, settings)
-        return result.points, result.colors
-    if pairs is None:
-        raise ValueError(f"fuse: preset {preset!r} needs pairs (per view, its source view indices)")
-    return fuse_geometric(inputs, check_pairs(pairs, num_views), settings)
+    return fuse_with(settings, inputs, pairs, preset=preset)
+
+
+def fuse_with(
+    settings: FusionSettings,
+    inputs: FusionInputs,
+    pairs: Sequence[Sequence[int]] | None,
+    preset: str | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fuse ``inputs`` (:func:`~mscvp_lit.fusion.inputs.prepare_inputs`) with validated ``settings``: the
+    method's settings object does the fusing. ``pairs`` as in :func:`fuse`; ``preset`` names the
+    settings in errors. Returns points [N,3] float32, colors [N,3] uint8."""
+    if pairs is None and settings.needs_pairs:
+        which = f"preset {preset!r}" if preset is not None else f"the {settings.method} method"
+        raise ValueError(f"fuse: {which} needs pairs (per view, its source view indices)")
+    checked = None if pairs is None else check_pairs(pairs, inputs.depths.shape[0])
+    return settings.fuse(inputs, checked)

@@ -20,14 +20,16 @@ device the depth maps are on. Called through :func:`mscvp_lit.fusion.fuse` (pres
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from mscvp_lit.fusion.inputs import FusionInputs
-from mscvp_lit.fusion.presets import FusionThresholds
 from mscvp_lit.fusion.rules import as_rules
+from mscvp_lit.fusion.settings import MethodSettings, option
 
 
 def _pixel_grid(height: int, width: int, device: torch.device) -> tuple[Tensor, Tensor]:
@@ -192,3 +194,25 @@ def fuse_geometric(
     if not all_points:
         return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)
     return np.concatenate(all_points), np.concatenate(all_colors)
+
+
+@dataclass(frozen=True)
+class FusionThresholds(MethodSettings):
+    """Geometric-consistency settings (scalars: one rule; tuples: rules, strictest first)."""
+
+    method: ClassVar[str] = "geometric"
+    needs_pairs: ClassVar[bool] = True
+
+    conf_threshold: float = field(metadata=option(float, "override the preset's value"))
+    reproj_px: float | tuple[float, ...] = field(metadata=option(float, "override (single rule)"))
+    rel_depth: float | tuple[float, ...] = field(metadata=option(float, "override (single rule)"))
+    min_views: int | tuple[int, ...] = field(metadata=option(int, "override (single rule)"))
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.conf_threshold <= 1:
+            raise ValueError(f"fusion: conf_threshold must be in [0, 1], got {self.conf_threshold!r}")
+        as_rules(self.reproj_px, self.rel_depth, self.min_views)  # raises on inconsistent rules
+
+    def fuse(self, inputs: FusionInputs, pairs: list[list[int]] | None) -> tuple[np.ndarray, np.ndarray]:
+        assert pairs is not None  # needs_pairs: the caller checked
+        return fuse_geometric(inputs, pairs, self)

@@ -58,14 +58,15 @@ What differs, and why:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from mscvp_lit.fusion.inputs import FusionInputs
-from mscvp_lit.fusion.presets import FusibileSettings
+from mscvp_lit.fusion.settings import MethodSettings, option
 
 
 @dataclass(frozen=True)
@@ -239,3 +240,48 @@ def fuse_fusibile(inputs: FusionInputs, settings: FusibileSettings) -> FusibileR
         kept=kept.view(shape),
         skipped=skipped.view(shape),
     )
+
+
+@dataclass(frozen=True)
+class FusibileSettings(MethodSettings):
+    """fusibile settings (see ``fusibile.py``).
+
+    conf_threshold: depths with probability below it are zeroed first (MVSNet's ``probability_filter``:
+        a pixel survives when probability >= the threshold). disp_threshold: fusibile ``--disp_thresh``.
+    min_views: ``--num_consistent``. shared_intrinsics: build every camera from the first view's K, as
+        fusibile does (False: each view's own K). image_rows: None, or the height of the images fusibile
+        is handed when it exceeds the depth maps': the released ``depthfusion.py`` copies the uncropped
+        1600x1200 DTU images beside 1600x1184 depth maps, fusibile runs over the images' rows and its
+        clamped texture reads give rows 1184-1199 the depth of row 1183 (``image_rows=1200`` reproduces
+        that; None fuses the depth maps' own rows, the paper's 1184 crop).
+    """
+
+    method: ClassVar[str] = "fusibile"
+    needs_pairs: ClassVar[bool] = False  # every view is checked against all the others
+
+    conf_threshold: float
+    disp_threshold: float = field(metadata=option(float, "override (fusibile)"))
+    min_views: int
+    shared_intrinsics: bool = True
+    image_rows: int | None = field(
+        default=None, metadata=option(int, "fusibile: rows of the images (1200: the released DTU run)")
+    )
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.conf_threshold <= 1:
+            raise ValueError(f"fusibile: conf_threshold must be in [0, 1], got {self.conf_threshold!r}")
+        if not self.disp_threshold > 0:
+            raise ValueError(f"fusibile: disp_threshold must be > 0, got {self.disp_threshold!r}")
+        if isinstance(self.min_views, bool) or not isinstance(self.min_views, int) or self.min_views < 0:
+            raise ValueError(f"fusibile: min_views must be an integer >= 0, got {self.min_views!r}")
+        if not isinstance(self.shared_intrinsics, bool):
+            raise ValueError(
+                f"fusibile: shared_intrinsics must be true/false, got {self.shared_intrinsics!r}"
+            )
+        rows = self.image_rows
+        if rows is not None and (isinstance(rows, bool) or not isinstance(rows, int) or rows < 1):
+            raise ValueError(f"fusibile: image_rows must be a positive integer or null, got {rows!r}")
+
+    def fuse(self, inputs: FusionInputs, pairs: list[list[int]] | None) -> tuple[np.ndarray, np.ndarray]:
+        result = fuse_fusibile(inputs, self)
+        return result.points, result.colors

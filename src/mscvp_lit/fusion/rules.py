@@ -1,5 +1,5 @@
 """Geometric-consistency rules: scalar-or-sequence thresholds as a list of (reproj_px, rel_depth,
-min_views) rules. Checked by the settings (``presets.py``) and applied by ``consistency.py``."""
+min_views) rules. Checked and applied by ``consistency.py`` (its settings class and its fusion)."""
 
 from __future__ import annotations
 
