@@ -10,7 +10,7 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
 from torch import nn
 
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 
 
 def compose_main(overrides: Sequence[str] = ()) -> DictConfig:

@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from mscvp_lit.runtime import peak_memory, reset_peak_memory
+from mscvp_lit.machine.runtime import peak_memory, reset_peak_memory
 
 
 def synchronize(device: torch.device) -> None:

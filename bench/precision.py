@@ -11,7 +11,7 @@ import os
 
 import torch
 
-from mscvp_lit import hardware
+from mscvp_lit.machine import hardware
 
 # the start of every reason below: what a reader (or a test) can search for
 EMULATED_BF16 = "bf16 emulated on this"

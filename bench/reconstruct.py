@@ -26,7 +26,7 @@ from bench.pointclouds import nearest_sources, plane_depths
 from bench.precision import require_native
 from bench.stages import NETWORK_STAGES, OUTER_STAGE, StageTimer, timed_stages, top_ops
 from mscvp_lit.colmap.scene import NUM_SOURCES
-from mscvp_lit.config import instantiate_node
+from mscvp_lit.config.compose import instantiate_node
 from mscvp_lit.export import ScanFusion, ScanViews
 from mscvp_lit.models.network import PyramidMVSNet
 from mscvp_lit.types import MVSBatch

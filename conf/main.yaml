@@ -1,6 +1,6 @@
 # The mscvp_lit app: `python -m mscvp_lit [overrides]` (`--help` lists the groups and flags).
 # Default: the paper's final model (MSCVP-MVSNet, "Ours") trained and tested on built-in synthetic scenes.
-# The top-level keys are typed (mscvp_lit/schema.py), and experiment/table/debug must name an existing
+# The top-level keys are typed (mscvp_lit/config/schema.py), and experiment/table/debug must name an existing
 # file: a typo stops the run before it starts.
 defaults:
   - app_schema

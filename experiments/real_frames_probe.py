@@ -33,10 +33,10 @@ from hydra import compose, initialize_config_dir
 from torch.utils.data import default_collate
 
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
-from mscvp_lit.config import config_dir
-from mscvp_lit.depth_metrics import DepthMetrics
+from mscvp_lit.config.compose import config_dir
 from mscvp_lit.diagnose.sources import format_table, run_ablation
 from mscvp_lit.diagnose.stages import stage_statistics
+from mscvp_lit.evaluation.depth_metrics import DepthMetrics
 
 THRESHOLDS = (100.0, 250.0, 500.0)
 

@@ -15,7 +15,7 @@ from omegaconf import DictConfig
 
 from helpers import SHARED, run_cli
 from mscvp_lit.app.messages import describe_compose_error
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 
 CONF = config_dir()
 

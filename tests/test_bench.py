@@ -334,7 +334,7 @@ def test_bf16_work_is_skipped_with_its_reason_where_bf16_is_emulated(tmp_path: P
 
 
 def test_the_onednn_isa_cap_makes_the_cli_skip_bf16_and_say_why(tmp_path: Path) -> None:
-    """ONEDNN_MAX_CPU_ISA=AVX2 (honoured by mscvp_lit.hardware and by oneDNN itself) emulates bf16 on any CPU."""
+    """ONEDNN_MAX_CPU_ISA=AVX2 (honoured by mscvp_lit.machine.hardware and by oneDNN itself) emulates bf16 on any CPU."""
     out = tmp_path / "results.json"
     completed = run_cli(
         "--out", str(out), "--only", "selftest_forward_64x48_v3_l3_default_bf16,selftest_machine_gemm",

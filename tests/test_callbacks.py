@@ -492,7 +492,7 @@ def test_test_loop_and_run_folder_give_the_same_scan(tmp_path: Path, monkeypatch
 def test_each_data_config_names_its_evaluator() -> None:
     from hydra import compose, initialize_config_dir
 
-    from mscvp_lit.config import config_dir
+    from mscvp_lit.config.compose import config_dir
 
     expected = {"synthetic": "dtu", "dtu": "dtu", "blendedmvs": "gt_depth", "mvsnet_folder": "gt_depth"}
     for data, evaluator in expected.items():

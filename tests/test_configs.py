@@ -12,7 +12,7 @@ import pytest
 from hydra.core.global_hydra import GlobalHydra
 
 from helpers import compose_app
-from mscvp_lit.config import config_dir, instantiate_collection, validate_config
+from mscvp_lit.config.compose import config_dir, instantiate_collection, validate_config
 from mscvp_lit.data import DTUDataModule, MVSDataModule
 from mscvp_lit.errors import ConfigError
 

@@ -6,7 +6,7 @@ import math
 
 import torch
 
-from mscvp_lit.depth_metrics import DepthMetrics, PyramidDepthMetrics, resize_depth_nearest
+from mscvp_lit.evaluation.depth_metrics import DepthMetrics, PyramidDepthMetrics, resize_depth_nearest
 
 
 def test_depth_metrics_match_hand_computation() -> None:

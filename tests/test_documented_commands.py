@@ -15,8 +15,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
 from helpers import REPO
-from mscvp_lit.config import config_dir
-from mscvp_lit.config_types import type_problems
+from mscvp_lit.config.compose import config_dir
+from mscvp_lit.config.types import type_problems
 
 DOCS = (REPO / "README.md", REPO / "experiments" / "README.md")
 APP = re.compile(r"(?:\.venv/bin/)?python -m mscvp_lit(?=\s|$)")

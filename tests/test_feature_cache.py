@@ -7,7 +7,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 from mscvp_lit.models.components import FeatureExtractor
 from mscvp_lit.models.feature_cache import FeatureCache
 from mscvp_lit.models.network import PyramidMVSNet

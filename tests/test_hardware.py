@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from mscvp_lit import hardware
+from mscvp_lit.machine import hardware
 
 
 def _cpuinfo(tmp_path: Path, flags: str) -> Path:
@@ -47,7 +47,7 @@ def test_uses_bfloat16() -> None:
 def test_warns_once_on_a_cpu_that_emulates_bf16(monkeypatch, caplog) -> None:
     monkeypatch.setattr(hardware, "cpu_has_native_bf16", lambda: False)
     hardware._warn_once.cache_clear()
-    with caplog.at_level(logging.WARNING, logger="mscvp_lit.hardware"):
+    with caplog.at_level(logging.WARNING, logger="mscvp_lit.machine.hardware"):
         assert hardware.warn_if_bf16_emulated("bf16-mixed", None, "cpu")
         assert hardware.warn_if_bf16_emulated("bf16-mixed", None, "cpu")
         assert not hardware.warn_if_bf16_emulated("32", None, "cpu")
@@ -60,6 +60,6 @@ def test_warns_once_on_a_cpu_that_emulates_bf16(monkeypatch, caplog) -> None:
 def test_no_warning_where_bf16_is_native(monkeypatch, caplog) -> None:
     monkeypatch.setattr(hardware, "cpu_has_native_bf16", lambda: True)
     hardware._warn_once.cache_clear()
-    with caplog.at_level(logging.WARNING, logger="mscvp_lit.hardware"):
+    with caplog.at_level(logging.WARNING, logger="mscvp_lit.machine.hardware"):
         assert not hardware.warn_if_bf16_emulated("bf16-mixed", "bfloat16", "cpu")
     assert not caplog.records

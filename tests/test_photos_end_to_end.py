@@ -192,7 +192,7 @@ def test_reconstruct_evaluates_its_checkpoint_without_the_datas_start_weights(
 
     from mscvp_lit.app import context
     from mscvp_lit.app.start import start_weights
-    from mscvp_lit.config import config_dir
+    from mscvp_lit.config.compose import config_dir
     from mscvp_lit.errors import ConfigError
 
     # as in reconstruct's process: no Hydra run (another test may have left Hydra's runtime config set)

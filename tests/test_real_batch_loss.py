@@ -16,7 +16,7 @@ from hydra.core.global_hydra import GlobalHydra
 from torch.utils.data import default_collate
 
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 from mscvp_lit.data import BlendedMVSDataModule
 from mscvp_lit.losses import focal_weight, unimodal_target
 from mscvp_lit.losses.levels import downsample_gt

@@ -15,7 +15,7 @@ from omegaconf import OmegaConf
 from helpers import SUBPROCESS_TIMEOUT_S, run_cli
 from mscvp_lit.app import sweep_report
 from mscvp_lit.app.sweep_report import SweepReport, SweepRow, format_report, planned_jobs, sweep_rows
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 
 
 @pytest.fixture(autouse=True)

@@ -13,7 +13,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from helpers import compose_app
-from mscvp_lit.config import instantiate_node
+from mscvp_lit.config.compose import instantiate_node
 from mscvp_lit.data.datasets.synthetic import SyntheticDataModule, synthetic_folder_name
 from mscvp_lit.data.synthetic import SyntheticParams, generate
 from mscvp_lit.data.synthetic.__main__ import main as cli_main

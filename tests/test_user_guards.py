@@ -28,7 +28,7 @@ from mscvp_lit.app.run_guards import (
     keep_csv_history,
 )
 from mscvp_lit.checkpoints import FitExceptionCheckpoint, read_checkpoint
-from mscvp_lit.config import config_dir, validate_config
+from mscvp_lit.config.compose import config_dir, validate_config
 from mscvp_lit.data.detect import recognise
 from mscvp_lit.errors import CheckpointError, ConfigError
 
@@ -316,7 +316,7 @@ def test_wrong_value_types_are_refused_before_building(tmp_path: Path, override:
 
 
 def test_every_experiment_passes_the_type_check(tmp_path: Path) -> None:
-    from mscvp_lit.config_types import type_problems
+    from mscvp_lit.config.types import type_problems
 
     keys = ("data", "model", "trainer", "callbacks", "logger")
     for path in sorted((CONF / "experiment").glob("*.yaml")):

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from mscvp_lit.visualization import (
+from mscvp_lit.export.visualization import (
     ERROR_PERCENTILE,
     colorize,
     colorize_confidence,
@@ -83,7 +83,7 @@ def test_range_figure_rejects_bad_arguments() -> None:
 
 
 def test_preview_panel_is_at_least_320_wide_over_its_colour_bar() -> None:
-    from mscvp_lit.visualization import colour_bar, preview_panel
+    from mscvp_lit.export.visualization import colour_bar, preview_panel
 
     depth = np.linspace(500.0, 900.0, 48 * 64).reshape(48, 64)
     rgb = colorize_depth(depth, 500.0, 900.0)
@@ -144,7 +144,7 @@ def test_error_scale_is_a_robust_percentile_or_the_fixed_clip() -> None:
 
 
 def test_error_bar_has_a_unit_a_clipping_mark_and_a_key_for_black_pixels() -> None:
-    from mscvp_lit.visualization import bar_labels, colour_bar, error_panel
+    from mscvp_lit.export.visualization import bar_labels, colour_bar, error_panel
 
     assert bar_labels(0.0, 42.125, "mm", clipped=True) == ("0 mm", ">= 42.12 mm")
     assert bar_labels(500.0, 900.0) == ("500", "900")

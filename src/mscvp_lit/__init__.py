@@ -1,7 +1,7 @@
 """mscvp_lit: MSCVP-MVSNet in PyTorch Lightning + Hydra."""
 
-from mscvp_lit.resolvers import register_resolvers
-from mscvp_lit.schema import register_schema
+from mscvp_lit.config.resolvers import register_resolvers
+from mscvp_lit.config.schema import register_schema
 
 __version__ = "0.1.0"
 

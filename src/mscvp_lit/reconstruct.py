@@ -143,7 +143,7 @@ def run_app(overrides: list[str]) -> dict[str, Any]:
 
     from mscvp_lit.app.logs import quiet_libraries
     from mscvp_lit.app.run import run
-    from mscvp_lit.config import config_dir
+    from mscvp_lit.config.compose import config_dir
 
     quiet_libraries()
     for module in ("lightning", "torch.utils.data"):  # set-up notes of the libraries, not about the photos

@@ -31,7 +31,7 @@ from mscvp_lit.app.messages import (
 from mscvp_lit.app.record import Progress, stored_objective, write_failure
 from mscvp_lit.app.run import run
 from mscvp_lit.app.run_guards import run_dir_was_made, run_status
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 from mscvp_lit.errors import CheckpointError, ConfigError, DataFormatError, NonFiniteLossError
 
 # Ctrl-C / SIGTERM: said at once, acted on where the run can save (installed by main())

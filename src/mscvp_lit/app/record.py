@@ -14,7 +14,7 @@ from mscvp_lit.app.context import hydra_config, is_multirun, task_overrides
 from mscvp_lit.app.logs import log_to_file, remove_started_dir, undo_log_writes
 from mscvp_lit.app.run_guards import RunDirInUse, write_run_record
 from mscvp_lit.formats import atomic_open, finite_or_none
-from mscvp_lit.runtime import peak_memory
+from mscvp_lit.machine.runtime import peak_memory
 
 
 @dataclass

@@ -21,10 +21,10 @@ from mscvp_lit.app.run_guards import (
 )
 from mscvp_lit.app.run_summary import cloud_warnings, print_summary
 from mscvp_lit.app.start import checkpoint_to_test, load_checkpoints
-from mscvp_lit.config import instantiate_collection, instantiate_node, validate_config
+from mscvp_lit.config.compose import instantiate_collection, instantiate_node, validate_config
 from mscvp_lit.formats import atomic_open
-from mscvp_lit.hardware import warn_if_bf16_emulated
-from mscvp_lit.runtime import reset_peak_memory
+from mscvp_lit.machine.hardware import warn_if_bf16_emulated
+from mscvp_lit.machine.runtime import reset_peak_memory
 
 log = logging.getLogger("mscvp_lit")
 

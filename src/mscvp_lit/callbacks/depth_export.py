@@ -172,7 +172,7 @@ class DepthMapExport(L.Callback):
     # ----------------------------------------------------------------------------------- hooks
     def check_test_inputs(self, datamodule: Any, dataset: Any = None) -> None:
         """Check the test dataset's interface and the evaluator's reference for every test scan (the app
-        calls it before training, too). Raises :class:`~mscvp_lit.config.ConfigError` or
+        calls it before training, too). Raises :class:`~mscvp_lit.errors.ConfigError` or
         :class:`~mscvp_lit.errors.DataFormatError` naming what is missing."""
         if dataset is None:
             dataset = getattr(datamodule, "test_dataset", None)

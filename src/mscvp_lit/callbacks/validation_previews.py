@@ -11,7 +11,7 @@ import numpy as np
 from lightning.pytorch.loggers import TensorBoardLogger, WandbLogger
 from torch import Tensor
 
-from mscvp_lit.visualization import (
+from mscvp_lit.export.visualization import (
     colorize_confidence,
     colorize_depth,
     depth_range_figure,
@@ -69,7 +69,7 @@ class ValidationPreviews(L.Callback):
         num_views: views logged per pass (the first ones of the validation set; 0 disables).
         every_n_passes: log every n-th validation pass (the sanity check is never logged).
         error_vmax: colour-scale maximum of the error preview, in depth units (None: the 95th percentile
-            of the view's errors, :func:`~mscvp_lit.visualization.error_scale`).
+            of the view's errors, :func:`~mscvp_lit.export.visualization.error_scale`).
     """
 
     def __init__(self, num_views: int = 4, every_n_passes: int = 1, error_vmax: float | None = None) -> None:

@@ -15,7 +15,7 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
 
 from mscvp_lit.compat.keys import check_variant
-from mscvp_lit.config import config_dir
+from mscvp_lit.config.compose import config_dir
 from mscvp_lit.models.network import PyramidMVSNet
 
 # Memory format per official mode. Training replays keep the official NCHW / NCDHW layouts: the same

@@ -24,7 +24,7 @@ from omegaconf import DictConfig
 
 import mscvp_lit  # noqa: F401  (registers the app's config schema)
 from mscvp_lit.checkpoints import load_initial_weights, read_checkpoint
-from mscvp_lit.config import config_dir, instantiate_node
+from mscvp_lit.config.compose import config_dir, instantiate_node
 from mscvp_lit.diagnose.sources import format_table, run_ablation
 from mscvp_lit.errors import CheckpointError, ConfigError
 from mscvp_lit.types import MVSBatch, NetworkOutput

@@ -24,8 +24,8 @@ from typing import Any
 import torch
 from torch.utils.data import Dataset, default_collate
 
-from mscvp_lit.depth_metrics import PyramidDepthMetrics
 from mscvp_lit.diagnose.stages import StageAccumulator, StageStatistics, stage_statistics
+from mscvp_lit.evaluation.depth_metrics import PyramidDepthMetrics
 from mscvp_lit.types import MVSBatch, NetworkOutput
 
 MODES = ("true", "wrong", "no_parallax")

@@ -11,8 +11,7 @@ import numpy as np
 
 from mscvp_lit.export.layout import RunLayout
 from mscvp_lit.export.records import ViewRecord
-from mscvp_lit.formats import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
-from mscvp_lit.visualization import (
+from mscvp_lit.export.visualization import (
     colorize_confidence,
     colorize_depth,
     depth_range_figure,
@@ -20,6 +19,7 @@ from mscvp_lit.visualization import (
     preview_panel,
     write_png,
 )
+from mscvp_lit.formats import CameraFile, write_cam_file, write_image, write_pair_file, write_pfm
 
 CAM_DEPTH_PLANES = 256  # depth line of the written camera files: min, (max - min) / 256, 256, max
 
@@ -32,7 +32,7 @@ class ViewFiles:
     images: reference images, which ``python -m mscvp_lit.export --run-dir`` needs to fuse again.
     previews: colourised PNGs. range_row_fraction: the image row of the range figure (fraction of the
     height). error_vmax: colour-scale maximum of the error preview (scene units, mm on DTU; None: the
-    95th percentile of the view's errors, :func:`~mscvp_lit.visualization.error_scale`).
+    95th percentile of the view's errors, :func:`~mscvp_lit.export.visualization.error_scale`).
     """
 
     maps: bool = True

@@ -19,7 +19,6 @@ import lightning as L
 import torch
 from torch import Tensor, nn
 
-from mscvp_lit.depth_metrics import PyramidDepthMetrics
 from mscvp_lit.diagnose.stages import (
     COLLAPSE_ENTROPY,
     StageAccumulator,
@@ -28,6 +27,7 @@ from mscvp_lit.diagnose.stages import (
     stage_statistics,
 )
 from mscvp_lit.errors import NonFiniteLossError
+from mscvp_lit.evaluation.depth_metrics import PyramidDepthMetrics
 from mscvp_lit.models.batch_forward import concatenate_outputs, forward_batch, split_batch
 from mscvp_lit.models.components.unet import BATCHNORM_MODES
 from mscvp_lit.types import MVSBatch, NetworkOutput, TestStepOutput

@@ -15,10 +15,11 @@ __all__ = ["ConfigError", "config_dir", "instantiate_collection", "instantiate_n
 
 def config_dir() -> Path:
     """The ``conf/`` directory: packaged inside the wheel, or the checkout's top-level one."""
-    packaged = Path(__file__).resolve().parent / "conf"
+    package = Path(__file__).resolve().parents[1]  # mscvp_lit/ (this file: mscvp_lit/config/compose.py)
+    packaged = package / "conf"
     if packaged.is_dir():
         return packaged
-    checkout = Path(__file__).resolve().parents[2] / "conf"
+    checkout = package.parents[1] / "conf"  # src/mscvp_lit -> the checkout
     if checkout.is_dir():
         return checkout
     raise ConfigError(f"no configuration directory found (looked for {packaged} and {checkout})")
@@ -30,7 +31,7 @@ def _get(cfg: DictConfig, key: str) -> Any:
 
 def validate_config(cfg: DictConfig) -> None:
     """Check the composed config once at start-up; raise :class:`ConfigError` listing every problem."""
-    from mscvp_lit.config_types import type_problems
+    from mscvp_lit.config.types import type_problems
     from mscvp_lit.losses.levels import resolve_level_weights
 
     problems: list[str] = []
