@@ -28,8 +28,8 @@ from typing import Any
 
 import lightning as L
 
-from mscvp_lit.colmap.__main__ import STAGES_FROM_MODEL, STAGES_FROM_PHOTOS, build_scene
-from mscvp_lit.colmap.__main__ import build_parser as colmap_parser
+from mscvp_lit.colmap.bridge import STAGES_FROM_MODEL, STAGES_FROM_PHOTOS, build_scene
+from mscvp_lit.colmap.bridge import build_parser as colmap_parser
 from mscvp_lit.colmap.progress import Progress
 from mscvp_lit.colmap.reconstruct import MissingDependency
 from mscvp_lit.colmap.scene import SceneError, check_output_dir
