@@ -71,6 +71,21 @@ def test_new_weights_empty_the_cache() -> None:
     assert not torch.allclose(before[0], after[0])
 
 
+def test_an_extractor_normalising_with_batch_statistics_is_never_cached() -> None:
+    extractor = CountingExtractor()
+    extractor.module = torch.nn.Sequential(extractor.module, torch.nn.BatchNorm2d(4)).train()
+    cache = FeatureCache(max_bytes=2**24)
+    images = _images(2, seed=6)
+    with torch.no_grad():
+        cache.features(extractor.module, images, LEVELS, extractor)
+        cache.features(extractor.module, images, LEVELS, extractor)
+        assert (cache.hits, len(cache), extractor.images_seen) == (0, 0, 4)
+        extractor.module.eval()  # running statistics: features depend on the image alone again
+        cache.features(extractor.module, images, LEVELS, extractor)
+        cache.features(extractor.module, images, LEVELS, extractor)
+    assert cache.hits == 2
+
+
 def test_the_byte_budget_drops_the_least_recently_used_image() -> None:
     extractor = CountingExtractor()
     images = _images(3, seed=4)

@@ -6,7 +6,8 @@ images of its batch: computed once, they serve every later sample that holds the
 matched by exact pixel equality (a checksum first, then ``torch.equal``), so a hit returns the features
 the extractor would compute again, up to the float rounding of another batch size in the convolutions.
 The cache empties itself when the extractor's weights change (a parameter's storage or in-place version)
-or the autocast state differs, and holds at most ``max_bytes`` of features (least recently used first out).
+or the autocast state differs, is bypassed for an extractor whose BatchNorm layers use batch statistics
+(a replacement extractor; the default one has none), and holds at most ``max_bytes`` of features (least recently used first out).
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ class FeatureCache:
         Returns:
             num_levels tensors [N, C, H_l, W_l], contiguous, finest first.
         """
+        if _uses_batch_statistics(extractor):  # then an image's features depend on its batch
+            return compute(images)
         state = _extractor_state(extractor, images.device)
         if state != self._state:
             self.clear()
@@ -101,6 +104,15 @@ class FeatureCache:
         while self._bytes > self.max_bytes:
             _, evicted = self._entries.popitem(last=False)
             self._bytes -= evicted.nbytes
+
+
+def _uses_batch_statistics(extractor: nn.Module) -> bool:
+    """Whether a BatchNorm layer of ``extractor`` normalises with its batch's statistics (training mode,
+    or no running statistics): the one layer that makes an image's features depend on the others."""
+    return any(
+        isinstance(m, nn.modules.batchnorm._BatchNorm) and (m.training or not m.track_running_stats)
+        for m in extractor.modules()
+    )
 
 
 def _extractor_state(extractor: nn.Module, device: torch.device) -> tuple[object, ...]:
