@@ -28,10 +28,16 @@ from typing import Any
 
 import lightning as L
 
-from mscvp_lit.colmap.bridge import STAGES_FROM_MODEL, STAGES_FROM_PHOTOS, build_scene
+from mscvp_lit.callbacks.batch_hooks import BatchEnd, BatchEndHooks
+from mscvp_lit.colmap.bridge import (
+    SCENE_ERRORS,
+    STAGES_FROM_MODEL,
+    STAGES_FROM_PHOTOS,
+    build_scene,
+    scene_error_line,
+)
 from mscvp_lit.colmap.bridge import build_parser as colmap_parser
 from mscvp_lit.colmap.progress import Progress
-from mscvp_lit.colmap.reconstruct import MissingDependency
 from mscvp_lit.colmap.scene import SceneError, check_output_dir
 
 PACKAGED_CKPT = Path(__file__).resolve().parent / "weights" / "real_frames.ckpt"
@@ -47,7 +53,7 @@ NO_CHECKPOINT = (
 )
 
 
-class ViewProgress(L.Callback):
+class ViewProgress(BatchEndHooks):
     """Redraws one progress stage ("depth maps and fusion: 12/71 views") while the app tests the scene."""
 
     def __init__(self, index: int, total: int) -> None:
@@ -57,17 +63,9 @@ class ViewProgress(L.Callback):
     def on_test_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         self.progress.stage("depth maps and fusion")
 
-    def on_test_batch_end(
-        self,
-        trainer: L.Trainer,
-        pl_module: L.LightningModule,
-        outputs: Any,
-        batch: Any,
-        batch_idx: int,
-        dataloader_idx: int = 0,
-    ) -> None:
+    def test_batch_done(self, trainer: L.Trainer, end: BatchEnd) -> None:
         total = trainer.num_test_batches[0] if trainer.num_test_batches else "?"
-        self.progress.update(f"{batch_idx + 1}/{total} views")
+        self.progress.update(f"{end.batch_idx + 1}/{total} views")
 
     def on_test_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         total = trainer.num_test_batches[0] if trainer.num_test_batches else 0
@@ -206,11 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         stages = (STAGES_FROM_MODEL if scene_args.sparse else STAGES_FROM_PHOTOS) + 1
         summary = build_scene(scene_args, Progress(stages))
-    except MissingDependency as err:
-        print(err, file=sys.stderr)
-        return 2
-    except (SceneError, OSError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
+    except SCENE_ERRORS as err:
+        print(scene_error_line(err), file=sys.stderr)
         return 2
 
     from hydra.errors import HydraException

@@ -17,6 +17,8 @@ from typing import Any, TextIO
 import lightning as L
 from lightning.pytorch.callbacks import ProgressBar, RichProgressBar
 
+from mscvp_lit.callbacks.batch_hooks import BatchEnd, BatchEndHooks
+
 
 def progress_bar(
     leave: bool = True, every_n_steps: int = 50, every_s: float = 60.0, stream: TextIO | None = None
@@ -40,7 +42,7 @@ def _loss_of(outputs: Any) -> float | None:
         return None
 
 
-class PlainProgress(ProgressBar):
+class PlainProgress(BatchEndHooks, ProgressBar):
     """Plain progress lines (no terminal control characters), for output that is not a terminal."""
 
     def __init__(self, every_n_steps: int = 50, every_s: float = 60.0, stream: TextIO | None = None) -> None:
@@ -111,20 +113,13 @@ class PlainProgress(ProgressBar):
         shown = " ".join(f"{k} {v:.4f}" for k, v in sorted(metrics.items()))
         self._write(trainer, f"validation at step {trainer.global_step}: {shown or 'no metrics'}")
 
-    def on_test_batch_end(
-        self,
-        trainer: L.Trainer,
-        pl_module: L.LightningModule,
-        outputs: Any,
-        batch: Any,
-        batch_idx: int,
-        dataloader_idx: int = 0,
-    ) -> None:
+    def test_batch_done(self, trainer: L.Trainer, end: BatchEnd) -> None:
         counts = trainer.num_test_batches
-        total = counts[dataloader_idx] if dataloader_idx < len(counts) else math.inf
-        if (batch_idx + 1) % self.every_n_steps == 0 or batch_idx + 1 == total:
+        total = counts[end.dataloader_idx] if end.dataloader_idx < len(counts) else math.inf
+        done = end.batch_idx + 1
+        if done % self.every_n_steps == 0 or done == total:
             shown = int(total) if math.isfinite(total) else "?"
-            self._write(trainer, f"test batch {batch_idx + 1}/{shown}")
+            self._write(trainer, f"test batch {done}/{shown}")
 
     def on_train_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         elapsed = time.monotonic() - self._start

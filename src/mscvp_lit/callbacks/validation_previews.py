@@ -11,6 +11,7 @@ import numpy as np
 from lightning.pytorch.loggers import TensorBoardLogger, WandbLogger
 from torch import Tensor
 
+from mscvp_lit.callbacks.batch_hooks import BatchEnd, BatchEndHooks
 from mscvp_lit.export.visualization import (
     colorize_confidence,
     colorize_depth,
@@ -59,7 +60,7 @@ def view_previews(
     return np.concatenate(joined, axis=1)
 
 
-class ValidationPreviews(L.Callback):
+class ValidationPreviews(BatchEndHooks):
     """After every ``every_n_passes``-th validation pass, logs the first ``num_views`` validation views:
     ``val/previews`` (depth | error | confidence) and ``val/depth_range`` (the per-level search range
     along the middle row), to every wandb and TensorBoard logger of the trainer (other loggers get
@@ -96,21 +97,14 @@ class ValidationPreviews(L.Callback):
     def on_validation_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         self.previews = []
 
-    def on_validation_batch_end(
-        self,
-        trainer: L.Trainer,
-        pl_module: L.LightningModule,
-        outputs: Any,
-        batch: Any,
-        batch_idx: int,
-        dataloader_idx: int = 0,
-    ) -> None:
+    def validation_batch_done(self, trainer: L.Trainer, end: BatchEnd) -> None:
+        outputs = end.outputs
         if not self._active(trainer) or not isinstance(outputs, dict) or "depth" not in outputs:
             return
         for index in range(outputs["depth"].shape[0]):
             if len(self.previews) >= self.num_views:
                 return
-            self.previews.append(self._view(outputs, batch, index))
+            self.previews.append(self._view(outputs, end.batch, index))
 
     def _view(
         self, outputs: dict[str, Any], batch: dict[str, Any], index: int

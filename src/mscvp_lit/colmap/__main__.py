@@ -9,10 +9,15 @@ import json
 import sys
 from collections.abc import Sequence
 
-from mscvp_lit.colmap.bridge import STAGES_FROM_MODEL, STAGES_FROM_PHOTOS, build_parser, build_scene
+from mscvp_lit.colmap.bridge import (
+    SCENE_ERRORS,
+    STAGES_FROM_MODEL,
+    STAGES_FROM_PHOTOS,
+    build_parser,
+    build_scene,
+    scene_error_line,
+)
 from mscvp_lit.colmap.progress import Progress
-from mscvp_lit.colmap.reconstruct import MissingDependency
-from mscvp_lit.colmap.scene import SceneError
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -20,11 +25,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     stages = STAGES_FROM_MODEL if args.sparse else STAGES_FROM_PHOTOS
     try:
         summary = build_scene(args, Progress(stages, quiet=args.quiet))
-    except MissingDependency as err:
-        print(err, file=sys.stderr)
-        return 2
-    except (SceneError, OSError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
+    except SCENE_ERRORS as err:
+        print(scene_error_line(err), file=sys.stderr)
         return 2
     print(json.dumps(summary))
     return 0

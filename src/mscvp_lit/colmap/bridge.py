@@ -27,6 +27,7 @@ from mscvp_lit.colmap.progress import Progress
 from mscvp_lit.colmap.reconstruct import (
     EXHAUSTIVE_MAX_IMAGES,
     INIT_MIN_TRI_ANGLE_DEG,
+    MissingDependency,
     SfMOptions,
     list_images,
     load_pycolmap,
@@ -167,6 +168,14 @@ def too_few_advice(min_views: int) -> str:
 
 
 STAGES_FROM_MODEL = 3
+
+# what :func:`build_scene` raises for the user's input or machine (each command prints it in one line)
+SCENE_ERRORS = (MissingDependency, SceneError, OSError, ValueError)
+
+
+def scene_error_line(err: BaseException) -> str:
+    """The line a command prints for one of ``SCENE_ERRORS`` (a missing pycolmap is its own advice)."""
+    return str(err) if isinstance(err, MissingDependency) else f"error: {err}"
 
 
 def build_scene(args: argparse.Namespace, progress: Progress) -> dict[str, Any]:
