@@ -20,11 +20,13 @@ from mscvp_lit.callbacks import DepthMapExport
 from mscvp_lit.errors import DataFormatError
 from mscvp_lit.evaluation.dtu_io import dtu_gt_paths
 from mscvp_lit.evaluation.gt_depth import backproject_depth
+from mscvp_lit.export import DTUEvaluator, GTDepthEvaluator, ViewFiles, make_evaluator
 from mscvp_lit.formats import read_pfm
 from test_fusion import make_scene
 
 VIEW_IDS = [0, 3, 4, 7, 8, 9]  # not contiguous, like real DTU subsets
 NUM_SOURCES = 2
+NO_PREVIEWS = ViewFiles(previews=False)
 
 
 def build_scans() -> dict[str, dict]:
@@ -219,9 +221,8 @@ def test_dtu_ground_truth_gives_acc_comp_overall(tmp_path: Path) -> None:
     out, trainer, _writer, _ = run_test(
         tmp_path,
         scenes,
-        evaluator="dtu",
-        dtu_gt_root=str(gt_root),
-        write_previews=False,
+        evaluator=DTUEvaluator(gt_root),
+        view_files=NO_PREVIEWS,
         batch_size=4,
         export_gipuma=True,
     )
@@ -242,7 +243,7 @@ def test_missing_dtu_ground_truth_fails_before_testing(tmp_path: Path) -> None:
     gt_root = tmp_path / "dtu_gt"
     write_dtu_gt(gt_root, 1, scenes["scan1"])
     with pytest.raises(DataFormatError, match=r"stl002_total\.ply.*scan2.*incomplete"):
-        run_test(tmp_path, scenes, evaluator="dtu", dtu_gt_root=str(gt_root))
+        run_test(tmp_path, scenes, evaluator=DTUEvaluator(gt_root))
     assert not (tmp_path / "run" / "depth").exists()
 
 
@@ -278,7 +279,7 @@ def test_two_processes_gather_to_rank_zero(tmp_path: Path) -> None:
     """Under DDP each process sees half of the views; rank 0 still writes and fuses all of them."""
     scenes = build_scans()
     out = tmp_path / "run"
-    writer = DepthMapExport(output_dir=str(out), fusion_overrides={"min_views": 2}, write_previews=False)
+    writer = DepthMapExport(output_dir=str(out), fusion_overrides={"min_views": 2}, view_files=NO_PREVIEWS)
     trainer = L.Trainer(
         accelerator="cpu",
         devices=2,
@@ -312,7 +313,7 @@ def test_run_folder_can_be_fused_again(tmp_path: Path, capsys: pytest.CaptureFix
     from mscvp_lit.export.__main__ import main as refuse
 
     scenes = build_scans()
-    out, _, _, _ = run_test(tmp_path, scenes, write_previews=False, range_figures_per_scan=0)
+    out, _, _, _ = run_test(tmp_path, scenes, view_files=NO_PREVIEWS, range_figures_per_scan=0)
     assert (out / "cams" / "scan1" / "pair.txt").is_file()
     assert len(list((out / "images" / "scan2").glob("*.jpg"))) == len(VIEW_IDS)
     original = trimesh.load(out / "points" / "scan1.ply")
@@ -347,7 +348,7 @@ def test_refusing_names_the_scans_of_the_run_and_warns_of_an_empty_cloud(
     from mscvp_lit.export.__main__ import EMPTY_CLOUD_STATUS
     from mscvp_lit.export.__main__ import main as refuse
 
-    out, _, _, _ = run_test(tmp_path, build_scans(), write_previews=False, range_figures_per_scan=0)
+    out, _, _, _ = run_test(tmp_path, build_scans(), view_files=NO_PREVIEWS, range_figures_per_scan=0)
     assert refuse(["--run-dir", str(out), "--scans", "scan1", "scan99"]) == 2
     err = capsys.readouterr().err
     assert (
@@ -394,7 +395,7 @@ def test_an_empty_cloud_names_the_test_batch_limit_that_cut_its_views(tmp_path: 
             build_scans(),
             batch_size=1,
             limit_test_batches=2,
-            write_previews=False,
+            view_files=NO_PREVIEWS,
             range_figures_per_scan=0,
         )
     assert list(writer.scan_metrics) == ["scan1"]  # scan2 was never reached
@@ -414,7 +415,7 @@ def test_an_empty_cloud_names_the_test_batch_limit_that_cut_its_views(tmp_path: 
 def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
     scenes = build_scans()
     out, trainer, writer, _ = run_test(
-        tmp_path / "none", scenes, evaluator="none", write_previews=False, range_figures_per_scan=0
+        tmp_path / "none", scenes, evaluator="none", view_files=NO_PREVIEWS, range_figures_per_scan=0
     )
     assert writer.evaluator is None and (out / "points" / "scan1.ply").is_file()
     content = json.loads((out / "pointcloud_metrics.json").read_text())
@@ -425,14 +426,14 @@ def test_evaluator_is_chosen_in_config(tmp_path: Path) -> None:
     assert [key for key in trainer.callback_metrics if key.startswith("test/")] == ["test/nonfinite_views"]
     # scans named like DTU scans but no DTU ground truth: fused, not evaluated
     with pytest.warns(UserWarning, match="evaluator dtu without dtu_gt_root"):
-        out, trainer, _, _ = run_test(tmp_path / "dtu", scenes, evaluator="dtu", write_previews=False)
+        out, trainer, _, _ = run_test(tmp_path / "dtu", scenes, evaluator="dtu", view_files=NO_PREVIEWS)
     assert set(json.loads((out / "pointcloud_metrics.json").read_text())["scans"]["scan2"]) == {
         "num_views",
         "num_points",
         *density,
     }
     with pytest.raises(ValueError, match="unknown point-cloud evaluator 'dtu_gt'"):
-        DepthMapExport(output_dir=str(tmp_path), evaluator="dtu_gt")
+        make_evaluator("dtu_gt")
 
 
 def test_dtu_evaluator_needs_dtu_scans(tmp_path: Path) -> None:
@@ -477,7 +478,7 @@ def test_test_loop_and_run_folder_give_the_same_scan(tmp_path: Path, monkeypatch
         return fuse_and_evaluate(scan, *args, **kwargs)
 
     monkeypatch.setattr(depth_export, "fuse_and_evaluate", spy)
-    out, _, _, _ = run_test(tmp_path, build_scans(), write_previews=False, range_figures_per_scan=0)
+    out, _, _, _ = run_test(tmp_path, build_scans(), view_files=NO_PREVIEWS, range_figures_per_scan=0)
     for name, live in fused.items():
         again = load_run_scan(out, name)
         assert again.views == live.views == VIEW_IDS and again.sources == live.sources
@@ -498,8 +499,27 @@ def test_each_data_config_names_its_evaluator() -> None:
     for data, evaluator in expected.items():
         with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
             cfg = compose("main", overrides=[f"data={data}"])
-        assert cfg.callbacks.test_export.evaluator == evaluator, data
-    assert cfg.callbacks.test_export.dtu_gt_root is None  # data.dtu_gt_root, the one route
+        assert cfg.callbacks.test_export.evaluator.name == evaluator, data
+    assert cfg.callbacks.test_export.evaluator.dtu_gt_root is None  # data.dtu_gt_root, the one route
+
+
+def test_the_evaluator_and_the_view_files_are_built_by_hydra(tmp_path: Path) -> None:
+    from hydra.utils import instantiate
+
+    from helpers import compose_app
+
+    default = instantiate(compose_app([], tmp_path).callbacks.test_export)
+    assert isinstance(default.evaluator, DTUEvaluator) and default.evaluator.root is not None
+    assert default.view_files == ViewFiles()
+    overrides = ["callbacks.test_export.evaluator=none", "callbacks.test_export.view_files.previews=false"]
+    writer = instantiate(compose_app(overrides, tmp_path).callbacks.test_export)
+    assert writer.evaluator is None and writer.view_files == NO_PREVIEWS
+    nested = [
+        "callbacks.test_export.evaluator.name=gt_depth",
+        "callbacks.test_export.evaluator.gt_max_points=7",
+    ]
+    writer = instantiate(compose_app(nested, tmp_path).callbacks.test_export)
+    assert writer.evaluator == GTDepthEvaluator(max_points=7, max_dist=None, seed=writer.evaluator.seed)
 
 
 class NonFiniteViewModule(ExactDepthModule):

@@ -8,4 +8,5 @@ callbacks:
   test_export:
     fusion: fusibile
     # the DTU point clouds under data.dtu_gt_root
-    evaluator: dtu
+    evaluator:
+      name: dtu

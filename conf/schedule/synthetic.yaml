@@ -11,4 +11,5 @@ callbacks:
   test_export:
     fusion: synthetic
     # the generated DTU point-cloud ground truth (data.dtu_gt_root)
-    evaluator: dtu
+    evaluator:
+      name: dtu

@@ -25,9 +25,11 @@ import torch
 import torch.distributed as dist
 from lightning.pytorch.loggers import WandbLogger
 
+from mscvp_lit.callbacks.batch_hooks import BatchEnd, BatchEndHooks
 from mscvp_lit.export import (
     DTUEvaluator,
     ExportDataset,
+    PointCloudEvaluator,
     RunLayout,
     ScanFusion,
     ScanViews,
@@ -53,7 +55,7 @@ def _limits_batches(limit: object) -> bool:
     return isinstance(limit, int) or (isinstance(limit, float) and limit < 1.0)
 
 
-class DepthMapExport(L.Callback):
+class DepthMapExport(BatchEndHooks):
     """Writes each tested view's files, fuses each scan into ``points/<scan>.ply`` and evaluates the clouds.
 
     Args:
@@ -61,18 +63,15 @@ class DepthMapExport(L.Callback):
         fusion: a fusion preset, a name of :data:`mscvp_lit.fusion.FUSION_PRESETS`.
         fusion_overrides: settings replacing the preset's (fields of its ``FusionThresholds`` or
             ``FusibileSettings``).
-        evaluator: point-cloud evaluation, ``dtu`` (DTU point clouds under ``dtu_gt_root``), ``gt_depth``
-            (clouds back-projected from the test set's ground-truth depth) or ``none``.
-        dtu_gt_root: DTU evaluation ground truth (``Points/``, ``ObsMask/``) or None.
-        write_maps, write_cameras, write_images, write_previews, range_row_fraction, error_vmax: the
-            per-view files (:class:`~mscvp_lit.export.ViewFiles`).
+        evaluator: the point-cloud evaluation: an evaluator (the app's config builds one with
+            :func:`~mscvp_lit.export.make_evaluator`), None for none, or a name of
+            :data:`~mscvp_lit.export.EVALUATORS` built with that function's defaults: ``dtu`` (DTU point
+            clouds; none without their root), ``gt_depth`` (clouds back-projected from the test set's
+            ground-truth depth) or ``none``.
+        view_files: which per-view files to write (:class:`~mscvp_lit.export.ViewFiles`; None: all).
         fuse_points: fuse each scan (and evaluate it).
         range_figures_per_scan: number of views per scan (the first ones the test set visits) that get a
             depth-search-range figure; 0 disables, -1 = every view.
-        dtu_thin, dtu_max_dist: DTU evaluation thinning distance and outlier distance (mm).
-        gt_max_points: GT-depth reference cloud size limit; gt_max_dist: distance cap of that comparison
-            (None = no cap).
-        seed: seed of thinning / sub-sampling.
         fusion_device: "auto" (the module's device), "cpu" or a torch device string.
         export_gipuma: also write a fusibile workspace per scan.
     """
@@ -80,47 +79,21 @@ class DepthMapExport(L.Callback):
     def __init__(
         self,
         output_dir: str,
-        dtu_gt_root: str | None = None,
         fusion: str = "cvp",
         fusion_overrides: dict[str, Any] | None = None,
-        evaluator: str = "gt_depth",
-        write_maps: bool = True,
-        write_cameras: bool = True,
-        write_images: bool = True,
-        write_previews: bool = True,
+        evaluator: PointCloudEvaluator | str | None = "gt_depth",
+        view_files: ViewFiles | None = None,
         fuse_points: bool = True,
         range_figures_per_scan: int = 1,
-        range_row_fraction: float = 0.5,
-        error_vmax: float | None = None,
-        dtu_thin: float = 0.2,
-        dtu_max_dist: float = 20.0,
-        gt_max_points: int = 2_000_000,
-        gt_max_dist: float | None = None,
-        seed: int = 0,
         fusion_device: str = "auto",
         export_gipuma: bool = False,
     ) -> None:
         super().__init__()
         self.output_dir = Path(output_dir)
         self.layout = RunLayout(self.output_dir)
-        self.view_files = ViewFiles(
-            maps=write_maps,
-            cameras=write_cameras,
-            images=write_images,
-            previews=write_previews,
-            range_row_fraction=range_row_fraction,
-            error_vmax=error_vmax,
-        )
+        self.view_files = view_files if view_files is not None else ViewFiles()
         self.fusion = ScanFusion.from_config(fusion, fusion_overrides)
-        self.evaluator = make_evaluator(
-            evaluator,
-            dtu_gt_root=dtu_gt_root,
-            dtu_thin=dtu_thin,
-            dtu_max_dist=dtu_max_dist,
-            gt_max_points=gt_max_points,
-            gt_max_dist=gt_max_dist,
-            seed=seed,
-        )
+        self.evaluator = make_evaluator(evaluator) if isinstance(evaluator, str) else evaluator
         self.fuse_points = fuse_points
         self.range_figures_per_scan = range_figures_per_scan
         self.fusion_device = fusion_device
@@ -184,19 +157,14 @@ class DepthMapExport(L.Callback):
         self._reset()
         self.check_test_inputs(getattr(trainer, "datamodule", None), self._test_dataset(trainer))
 
-    def on_test_batch_end(
-        self,
-        trainer: L.Trainer,
-        pl_module: L.LightningModule,
-        outputs: Any,
-        batch: Any,
-        batch_idx: int,
-        dataloader_idx: int = 0,
-    ) -> None:
+    def test_batch_done(self, trainer: L.Trainer, end: BatchEnd) -> None:
+        batch = end.batch
         for scan in {str(s) for s in batch["scan"]}:
             self._expect(scan)
         self.test_batch_size = max(self.test_batch_size, len(batch["scan"]))
-        records = self._gather(trainer, records_from_batch(outputs, batch, keep_levels=self._figure_views))
+        records = self._gather(
+            trainer, records_from_batch(end.outputs, batch, keep_levels=self._figure_views)
+        )
         if not trainer.is_global_zero:
             return
         uses_depth_gt = self.evaluator is not None and self.evaluator.uses_depth_gt
@@ -217,7 +185,7 @@ class DepthMapExport(L.Callback):
                 self._buffers.setdefault(record.scan, {})[record.view] = record
         for scan in sorted({r.scan for r in records}):
             if scan not in self._finished and self._expected[scan] <= self._seen[scan]:
-                self._finish_scan(pl_module, scan)
+                self._finish_scan(trainer.lightning_module, scan)
 
     def on_test_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         summary: dict[str, float] = {}
