@@ -15,8 +15,11 @@ install:
 	$(PY) -m pip install $(TORCH_SPEC)
 	$(PY) -m pip install -e ".[dev]"
 
+# the suite in parallel worker processes (pytest-xdist), one per core, the cores shared between them
+# (tests/conftest.py); TEST_WORKERS=0 runs it in this process alone
+TEST_WORKERS ?= auto
 test:
-	$(PY) -m pytest -q -m "not slow and not gpu" --durations=15
+	$(PY) -m pytest -q -m "not slow and not gpu" -n $(TEST_WORKERS) --dist loadscope --durations=15
 
 # the main job trained and tested against the untrained network, and the real-data pretraining learning
 # to match (its source-view ablation: the main job's scenes cannot show it); ~10 min on two idle cores; CI runs it
