@@ -67,6 +67,22 @@ def test_nested_key_typo_suggests_the_key_not_a_plus(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
+    ("override", "suggested"),
+    [
+        # a node holding an interpolation that needs the Hydra runtime (output_dir): not resolved
+        ("callbacks.test_export.write_previews=false", "callbacks.test_export.view_files.previews=false"),
+        ("callbacks.test_export.dtu_thin=0.5", "callbacks.test_export.evaluator.dtu_thin=0.5"),
+    ],
+)
+def test_a_key_one_level_down_is_suggested(tmp_path: Path, override: str, suggested: str) -> None:
+    result = run_cli("debug=smoke", override, f"hydra.run.dir={tmp_path / 'run'}")
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].endswith(f"did you mean {suggested}?"), result.stderr[-3000:]
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize(
     ("argument", "expected"),
     [
         ("--data=blendedmvs", "--data=blendedmvs: overrides take no leading dashes: data=blendedmvs"),

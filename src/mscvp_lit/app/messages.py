@@ -49,11 +49,29 @@ def describe_unknown_key(err: BaseException) -> str | None:
     if close:
         fixed = ".".join([*parts[:depth], close[0], *rest])
         return f"{override}={value}: {where} has no key '{key}'; did you mean {fixed}={value}?"
-    nested = [f"{k}.{key}" for k in keys if isinstance(parent.get(k), DictConfig) and key in parent[k]]
+    nested = _nested_key(parent, str(key))
     if nested and not rest:
-        return f"{override}={value}: {where} has no key '{key}'; did you mean {nested[0]}={value}?"
+        fixed = ".".join([*parts[:depth], nested])
+        return f"{override}={value}: {where} has no key '{key}'; did you mean {fixed}={value}?"
     shown = ", ".join(keys[:25]) + (", ..." if len(keys) > 25 else "")
     return f"{override}={value}: {where} has no key '{key}'; its keys: {shown}"
+
+
+def _nested_key(parent: DictConfig, key: str) -> str | None:
+    """``child.key`` for a key one level down in ``parent`` (the same name, else the closest one:
+    ``write_previews`` -> ``view_files.previews``), or None. Values are not resolved (an interpolation
+    may need the Hydra runtime, which is not set while an override is refused)."""
+    names = {
+        f"{child!s}.{name!s}": str(name)
+        for child, node in parent.items_ex(resolve=False)
+        if isinstance(node, DictConfig)
+        for name in node
+    }
+    same = [path for path, name in names.items() if name == key]
+    if same:
+        return same[0]
+    close = difflib.get_close_matches(key, list(names.values()), n=1)
+    return next((path for path, name in names.items() if close and name == close[0]), None)
 
 
 def describe_compose_error(err: BaseException) -> str:
