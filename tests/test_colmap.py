@@ -10,14 +10,17 @@ import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env
+from mscvp_lit.colmap import bridge
 from mscvp_lit.colmap.__main__ import main
 from mscvp_lit.colmap.cameras import PhotoInfo, describe_groups, group_photos
+from mscvp_lit.colmap.reconstruct import SfMOptions, refines_principal_point
 from mscvp_lit.colmap.scene import (
     MVSNET_VIEW_ANGLES,
     SIGMA1_DEG,
@@ -420,6 +423,58 @@ def test_hololens_poses_agree_with_the_sensor(
     assert registered >= 0.9
     assert median_deg < 2.0
     assert rms_pct < 5.0
+
+
+def test_principal_point_is_refined_only_for_a_camera_many_photos_share() -> None:
+    opts = SfMOptions()
+    assert opts.refine_principal_point and refines_principal_point(opts, [10, 40])
+    assert not refines_principal_point(opts, [40, 9])  # one camera with too few photos to pin it down
+    assert not refines_principal_point(replace(opts, camera_mode="per-image"), [40])
+    assert not refines_principal_point(replace(opts, intrinsics=(300.0, 300.0, 190.0, 120.0)), [40])
+    assert not refines_principal_point(replace(opts, refine_principal_point=False), [40])
+
+
+@pytest.mark.parametrize(
+    ("flags", "peak", "refine"),
+    [([], 0.002, True), (["--sift-peak-threshold", "0.0067", "--no-refine-principal-point"], 0.0067, False)],
+)
+def test_sfm_flags_reach_the_options(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, flags: list[str], peak: float, refine: bool
+) -> None:
+    seen: list[SfMOptions] = []
+
+    def capture(
+        pycolmap: object, images: Path, names: list[str], work: Path, opts: SfMOptions, progress: object
+    ):
+        seen.append(opts)
+        raise SceneError("stop after the options")
+
+    no_log = SimpleNamespace(logging=SimpleNamespace(minloglevel=0))
+    monkeypatch.setattr(bridge, "load_pycolmap", lambda: no_log)
+    monkeypatch.setattr(bridge, "run_sfm", capture)
+    args = ["--images", str(photos(tmp_path / "images", count=5)), "--out", str(tmp_path / "s"), "--quiet"]
+    assert main([*args, *flags]) == 2
+    (opts,) = seen
+    assert (opts.sift_peak_threshold, opts.refine_principal_point) == (peak, refine)
+
+
+@pytest.mark.slow
+def test_default_sfm_recovers_the_dtu_calibration(shared_dir: Path, tmp_path: Path) -> None:
+    """The 10 DTU sample views (calibrated principal point 823, 619 at 1600x1200, not the centre): the default
+    bundle adjustment finds it within 2 px and the focal length within 1.5 % (kept at the centre, COLMAP's
+    default and ``--no-refine-principal-point``, it is 23 px off)."""
+    pycolmap = pytest.importorskip("pycolmap")
+    images = shared_dir / "data" / "dtu_scan24_mini" / "Rectified" / "scan24"
+    if not images.is_dir():
+        pytest.skip(f"{images} not present")
+    truth = read_cam_file(shared_dir / "data" / "dtu_scan24_mini" / "Cameras" / "00000000_cam.txt").intrinsic
+    out = tmp_path / "scene"
+    assert main(["--images", str(images), "--out", str(out), "--min-views", "3", "--quiet"]) == 0
+    model = pycolmap.Reconstruction(out / "sparse")  # the refined camera, before undistortion crops it
+    assert model.num_reg_images() == 10 and len(model.cameras) == 1
+    focal, cx, cy = next(iter(model.cameras.values())).params[:3]
+    assert abs(cx - truth[0, 2]) < 2.0 and abs(cy - truth[1, 2]) < 2.0
+    assert abs(focal / truth[0, 0] - 1) < 0.015
 
 
 # --------------------------------------------------------------------------------- camera grouping

@@ -262,10 +262,10 @@ UNSEEN_FRAMES = range(56, FRAMES)
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="issue targets not met yet: on 2026-12-25, with the view selection at (3, 2, 10) degrees, the unseen "
-    "views' depth MAE was 456 mm (target 300) and the cloud's median distance 77 mm with 28 % within 50 mm "
-    "(targets 50 mm, half); its size, 21704 points per view, meets the target (experiments/README.md, "
-    "'View selection for own photos')",
+    reason="issue target not met yet: on 2026-12-25, with the principal point refined and SIFT's threshold at "
+    "0.002, the cloud meets its targets (22459 points per view, median 44 mm, 56 % within 50 mm) but the unseen "
+    "views' depth MAE is 422 mm (target 300; the last three frames 587-904 mm) (experiments/README.md, "
+    "'COLMAP's calibration')",
 )
 def test_reconstruct_with_no_flags_holds_against_the_sensor(tmp_path: Path) -> None:
     """``python -m mscvp_lit.reconstruct`` with no flags on the 75 frames, checked against the sensor

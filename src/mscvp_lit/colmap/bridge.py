@@ -27,6 +27,7 @@ from mscvp_lit.colmap.progress import Progress
 from mscvp_lit.colmap.reconstruct import (
     EXHAUSTIVE_MAX_IMAGES,
     INIT_MIN_TRI_ANGLE_DEG,
+    SIFT_PEAK_THRESHOLD,
     MissingDependency,
     SfMOptions,
     list_images,
@@ -110,6 +111,19 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=INIT_MIN_TRI_ANGLE_DEG,
         help="minimum triangulation angle (deg) of the first image pair (COLMAP's default is 16)",
+    )
+    parser.add_argument(
+        "--sift-peak-threshold",
+        type=float,
+        default=SIFT_PEAK_THRESHOLD,
+        help="SIFT detection threshold, lower finds more keypoints (COLMAP's default is 0.0067)",
+    )
+    parser.add_argument(
+        "--refine-principal-point",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="bundle adjustment refines the principal point of each shared camera (off: kept at the "
+        "image centre, COLMAP's default)",
     )
     parser.add_argument("--max-image-size", type=int, default=-1, help="longest side of the written images")
     parser.add_argument(
@@ -199,6 +213,8 @@ def build_scene(args: argparse.Namespace, progress: Progress) -> dict[str, Any]:
         intrinsics=intrinsics,
         camera_mode=args.camera_mode,
         init_min_tri_angle=args.init_min_tri_angle,
+        sift_peak_threshold=args.sift_peak_threshold,
+        refine_principal_point=args.refine_principal_point,
         seed=args.seed,
         threads=args.threads,
         max_image_size=args.max_image_size,

@@ -27,6 +27,12 @@ EXHAUSTIVE_MAX_IMAGES = 200
 # COLMAP's default (16 deg) keeps looking for a wide-baseline first pair; on hand-held sequences with small
 # steps that picks a pair whose geometry is ambiguous and the whole model comes out twisted.
 INIT_MIN_TRI_ANGLE_DEG = 8.0
+# SIFT's difference-of-Gaussians threshold: COLMAP's 0.02 / 3 finds ~700 keypoints in a 383x255 frame, a
+# third of this one's; the fuller tracks hold the scale of a hand-held sweep (experiments/README.md)
+SIFT_PEAK_THRESHOLD = 0.002
+# a principal point is refined only for a camera that this many registered photos share (fewer leave it
+# tied up with the pose: COLMAP keeps it at the centre by default)
+PRINCIPAL_POINT_MIN_PHOTOS = 10
 MODEL_FILES = ("cameras", "images", "points3D")
 
 
@@ -49,7 +55,9 @@ class SfMOptions:
     EXHAUSTIVE_MAX_IMAGES images, else sequential). camera_model: a COLMAP model name.
     intrinsics: that model's parameters in COLMAP's order (PINHOLE: fx, fy, cx, cy), kept fixed; implies
     one camera for all images. camera_mode: which photos share a (refined) camera,
-    :mod:`mscvp_lit.colmap.cameras` (auto | single | per-image).
+    :mod:`mscvp_lit.colmap.cameras` (auto | single | per-image). sift_peak_threshold: SIFT's detection
+    threshold (lower: more keypoints). refine_principal_point: bundle adjustment also refines each shared
+    camera's principal point (a cropped or off-centre sensor); never with fixed ``intrinsics``.
     """
 
     matcher: str = "auto"
@@ -57,6 +65,8 @@ class SfMOptions:
     intrinsics: tuple[float, ...] | None = None
     camera_mode: str = "auto"
     init_min_tri_angle: float = INIT_MIN_TRI_ANGLE_DEG
+    sift_peak_threshold: float = SIFT_PEAK_THRESHOLD
+    refine_principal_point: bool = True
     seed: int = 0
     threads: int = -1
     max_image_size: int = -1
@@ -130,6 +140,17 @@ def camera_groups(
     return groups, describe_groups(groups, opts.camera_mode)
 
 
+def refines_principal_point(opts: SfMOptions, photos_per_camera: list[int]) -> bool:
+    """Whether bundle adjustment refines the principal points: asked for, intrinsics not fixed, and every
+    camera shared by at least PRINCIPAL_POINT_MIN_PHOTOS photos (never one camera per photo)."""
+    return (
+        opts.refine_principal_point
+        and opts.intrinsics is None
+        and opts.camera_mode != "per-image"
+        and all(n >= PRINCIPAL_POINT_MIN_PHOTOS for n in photos_per_camera)
+    )
+
+
 def run_sfm(
     pycolmap: ModuleType, images: Path, names: list[str], work: Path, opts: SfMOptions, progress: Progress
 ) -> tuple[Any, str]:
@@ -156,6 +177,7 @@ def run_sfm(
         reader.camera_params = ",".join(repr(float(v)) for v in opts.intrinsics)
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.num_threads = opts.threads
+    extraction.sift.peak_threshold = opts.sift_peak_threshold
     # one SINGLE-mode pass per group: each pass opens one camera that all of its photos share
     mode = pycolmap.CameraMode.SINGLE
     batches = [list(g.names) for g in groups]
@@ -199,6 +221,7 @@ def run_sfm(
     mapping.num_threads = opts.threads
     mapping.random_seed = opts.seed
     mapping.mapper.init_min_tri_angle = opts.init_min_tri_angle
+    mapping.ba_refine_principal_point = refines_principal_point(opts, [len(g.names) for g in groups])
     if opts.intrinsics is not None:
         mapping.ba_refine_focal_length = False
         mapping.ba_refine_principal_point = False
