@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from helpers import SUBPROCESS_TIMEOUT_S, run_cli
+from helpers import REPO, SUBPROCESS_TIMEOUT_S, cli_env, run_cli
 
 
 @pytest.mark.parametrize(
@@ -107,3 +109,24 @@ def test_one_row_of_a_table_runs_without_m() -> None:
         check_run_mode("table2", False, ["table=table2", "debug=smoke"])
     with pytest.raises(ConfigError, match="needs -m"):
         check_run_mode("table2", False, ["table=table2", "experiment=strategy_dhs1,strategy_dhs1_dhs2"])
+
+
+def test_an_unknown_key_is_answered_before_torch_is_imported(tmp_path: Path) -> None:
+    """A typo is refused by the config alone: neither torch nor Lightning is imported for it (they take most
+    of a refused command's time), and nothing is written."""
+    probe = (
+        "import runpy, sys\n"
+        f"sys.argv = ['mscvp_lit', 'model.optimizr.lr=1', 'hydra.run.dir={tmp_path / 'run'}']\n"
+        "try:\n"
+        "    runpy.run_module('mscvp_lit', run_name='__main__', alter_sys=True)\n"
+        "except SystemExit as stop:\n"
+        "    print('exit', stop.code)\n"
+        "print('imported', sorted(m for m in ('torch', 'lightning') if m in sys.modules))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", probe], cwd=REPO, env=cli_env(), capture_output=True, text=True,
+        timeout=SUBPROCESS_TIMEOUT_S, check=False,
+    )  # fmt: skip
+    assert "did you mean model.optimizer.lr=1?" in result.stderr
+    assert result.stdout.splitlines()[-2:] == ["exit 2", "imported []"]
+    assert not (tmp_path / "run").exists()

@@ -53,11 +53,6 @@ def run(cfg: DictConfig, progress: Progress | None = None) -> dict[str, Any]:
     the pyramid levels against the image sizes, the DTU ground truth); ``progress`` records how far the
     run got, for the failure record.
     """
-    import lightning as L
-    from lightning.pytorch.loggers import CSVLogger
-
-    from mscvp_lit.app.preflight import check_run_inputs
-
     progress = progress if progress is not None else Progress()
     start = time.perf_counter()
     output_dir = Path(cfg.paths.output_dir)
@@ -74,6 +69,12 @@ def run(cfg: DictConfig, progress: Progress | None = None) -> dict[str, Any]:
         OmegaConf.select(cfg, "model.net.execution.inference_dtype"),
         OmegaConf.select(cfg, "trainer.accelerator", default="auto"),
     )
+    # Lightning (and torch) only now: a setting refused above is answered without their import time
+    import lightning as L
+    from lightning.pytorch.loggers import CSVLogger
+
+    from mscvp_lit.app.preflight import check_run_inputs
+
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     datamodule = instantiate_node(cfg, "data")
     model = instantiate_node(cfg, "model")

@@ -14,8 +14,6 @@ import logging
 import os
 from pathlib import Path
 
-import torch
-
 log = logging.getLogger(__name__)
 
 # instruction-set flags of /proc/cpuinfo that give native bfloat16 arithmetic
@@ -81,6 +79,8 @@ def warn_if_bf16_emulated(precision: object, inference_dtype: object, accelerato
     """
     if not uses_bfloat16(precision, inference_dtype):
         return False
+    import torch  # here, not above: the app imports this module before it knows it needs torch
+
     on_gpu = str(accelerator) in ("gpu", "cuda") or (str(accelerator) == "auto" and torch.cuda.is_available())
     if on_gpu:
         if torch.cuda.is_available() and not torch.cuda.is_bf16_supported():
