@@ -41,10 +41,10 @@ def shared_dir() -> Path:
 def finished_smoke_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One finished ``debug=smoke`` run dir (trained, tested, fused), shared by the tests that only need
     a finished run: copy it (``shutil.copytree``) before changing anything in it."""
-    from helpers import run_cli
+    from helpers import SMALL_SMOKE, run_cli
 
     run_dir = tmp_path_factory.mktemp("finished") / "run"
-    result = run_cli("debug=smoke", "logger=csv", f"hydra.run.dir={run_dir}")
+    result = run_cli(*SMALL_SMOKE, "logger=csv", f"hydra.run.dir={run_dir}")
     assert result.returncode == 0, (result.stdout + result.stderr)[-3000:]
     return run_dir
 

@@ -22,6 +22,17 @@ SHARED = Path(__file__).resolve().parents[2] / "shared"
 SUBPROCESS_TIMEOUT_S = 3600.0
 
 
+# ``debug=smoke`` made smaller, for the tests that check what a run writes and not what it learns: one
+# training step and every split at 96x128 (0.6 of the smoke size's pixels; a 4-level pyramid still fits)
+SMALL_SMOKE = (
+    "debug=smoke",
+    "trainer.limit_train_batches=1",
+    "data.train_resize=[96,128]",
+    "data.val_resize=[96,128]",
+    "data.test_resize=[96,128]",
+)
+
+
 def cli_env(tmp_cache: Path | None = None) -> dict[str, str]:
     env = dict(os.environ)
     env["WANDB_MODE"] = "offline"

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from helpers import read_metrics, run_cli
+from helpers import SMALL_SMOKE, read_metrics, run_cli
 
 
 def _assert_ok(result, run_dir: Path) -> dict:
@@ -21,7 +21,7 @@ def _assert_ok(result, run_dir: Path) -> dict:
 
 def test_smoke_fit_resume_then_test(tmp_path: Path) -> None:
     first = tmp_path / "fit"
-    metrics = _assert_ok(run_cli("debug=smoke", f"hydra.run.dir={first}"), first)
+    metrics = _assert_ok(run_cli(*SMALL_SMOKE, f"hydra.run.dir={first}"), first)
     last = first / "checkpoints" / "last.ckpt"
     assert last.is_file()
     assert (first / "config_resolved.yaml").is_file()
@@ -45,7 +45,7 @@ def test_smoke_fit_resume_then_test(tmp_path: Path) -> None:
     # (Lightning's own save_last copy is written only when the monitored metric improves)
     metrics = _assert_ok(
         run_cli(
-            "debug=smoke",
+            *SMALL_SMOKE,
             "trainer.max_epochs=2",
             "callbacks.model_checkpoint.save_top_k=0",
             f"ckpt_path={last}",
@@ -60,7 +60,7 @@ def test_smoke_fit_resume_then_test(tmp_path: Path) -> None:
 
     evaluated = tmp_path / "test_only"
     metrics = _assert_ok(
-        run_cli("debug=smoke", "train=false", f"ckpt_path={last}", f"hydra.run.dir={evaluated}"), evaluated
+        run_cli(*SMALL_SMOKE, "train=false", f"ckpt_path={last}", f"hydra.run.dir={evaluated}"), evaluated
     )
     assert metrics["global_step"] == 0 or metrics["global_step"] == steps_first
     assert not (evaluated / "checkpoints").exists()
@@ -70,7 +70,7 @@ def test_smoke_fit_resume_then_test(tmp_path: Path) -> None:
 @pytest.mark.parametrize("logger", ["csv", "tensorboard", "wandb"])
 def test_loggers_write_under_the_run_dir(tmp_path: Path, logger: str) -> None:
     run_dir = tmp_path / logger
-    _assert_ok(run_cli("debug=smoke", f"logger={logger}", "test=false", f"hydra.run.dir={run_dir}"), run_dir)
+    _assert_ok(run_cli(*SMALL_SMOKE, f"logger={logger}", "test=false", f"hydra.run.dir={run_dir}"), run_dir)
     expected = {"csv": "csv", "tensorboard": "tensorboard", "wandb": "wandb"}[logger]
     assert (run_dir / expected).is_dir(), sorted(p.name for p in run_dir.iterdir())
     assert not (Path.cwd() / "lightning_logs").exists()

@@ -18,7 +18,7 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.utils import get_class
 from omegaconf import OmegaConf
 
-from helpers import SUBPROCESS_TIMEOUT_S
+from helpers import SMALL_SMOKE, SUBPROCESS_TIMEOUT_S
 
 REPO = Path(__file__).resolve().parents[1]
 CONF_DIR = REPO / "conf"
@@ -138,9 +138,9 @@ def test_table4_sweep_launches_its_ten_jobs_in_order(tmp_path: Path) -> None:
 
 
 def test_table3_smoke_sweep_fills_all_six_rows(tmp_path: Path) -> None:
-    """``-m table=table3 debug=smoke``: six jobs in the paper's order, collected into six rows."""
+    """``-m table=table3 debug=smoke`` (made smaller): six jobs in the paper's order, collected into six rows."""
     sweep_dir = tmp_path / "table3"
-    result = run_app(["-m", "table=table3", "debug=smoke", f"hydra.sweep.dir={sweep_dir}"])
+    result = run_app(["-m", "table=table3", *SMALL_SMOKE, f"hydra.sweep.dir={sweep_dir}"])
     assert_ok(result, sweep_dir)
     names = [job.name for job in job_dirs(sweep_dir)]
     assert names == [
