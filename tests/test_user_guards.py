@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import io
 import json
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -29,7 +29,8 @@ from mscvp_lit.app.run_guards import (
 )
 from mscvp_lit.checkpoints import FitExceptionCheckpoint, read_checkpoint
 from mscvp_lit.config.compose import config_dir, validate_config
-from mscvp_lit.data.detect import recognise
+from mscvp_lit.data.detect import recognise, root_problem
+from mscvp_lit.data.layout import Layout
 from mscvp_lit.errors import CheckpointError, ConfigError
 
 CONF = config_dir()
@@ -86,6 +87,32 @@ def test_layouts_are_recognised(tmp_path: Path) -> None:
     assert [(f.option, f.root) for f in recognise(tmp_path)] == [("mvsnet_folder", tmp_path)]
     (tmp_path / "empty").mkdir()
     assert recognise(tmp_path / "empty") == []
+
+
+def test_a_layout_that_names_its_option_is_recognised_and_advised(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A new dataset's layout recognises its own folders: no table in detect.py to extend."""
+    monkeypatch.setattr(Layout, "detected", dict(Layout.detected))
+
+    class MarkerLayout(Layout):
+        option, title, expected, rank = "marker", "Marker", "a MARKER file", 3
+
+        @classmethod
+        def roots_at(cls, folder: Path, children: Sequence[Path]) -> list[Path]:
+            return [folder] if (folder / "MARKER").is_file() else []
+
+    root = tmp_path / "marked"
+    root.mkdir()
+    (root / "MARKER").write_text("")
+    assert Layout.detected["marker"] is MarkerLayout
+    assert [(f.option, f.root) for f in recognise(root)] == [("marker", root)]
+    problem = root_problem("dtu", "data.root", root)
+    assert problem is not None and "it looks like a Marker root: add data=marker" in problem
+    (tmp_path / "empty").mkdir()
+    assert "point it at the Marker data (a MARKER file)" in str(
+        root_problem("marker", "k", tmp_path / "empty")
+    )
 
 
 @pytest.mark.skipif(not (SHARED / "data").is_dir(), reason="../shared/data is absent")

@@ -9,15 +9,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from .layout import Layout
+
 MAX_CHILDREN = 500
 
-LAYOUT_NAMES = {"dtu": "DTU", "blendedmvs": "BlendedMVS", "mvsnet_folder": "MVSNet scene folder"}
 
-EXPECTED = {
-    "dtu": "Cameras/pair.txt and Rectified/<scan>/",
-    "blendedmvs": "<scan>/cams/pair.txt and <scan>/blended_images/",
-    "mvsnet_folder": "pair.txt, cams/ and images/ (or sub-folders holding them)",
-}
+def _layouts() -> list[type[Layout]]:
+    """The registered layouts (every dataset module's; importing :mod:`mscvp_lit.data` registers them), in
+    the order of their advice."""
+    return sorted(Layout.detected.values(), key=lambda layout: layout.rank)
 
 
 @dataclass(frozen=True)
@@ -28,22 +28,10 @@ class Found:
     root: Path
 
     def advice(self, key: str, given: Path) -> str:
-        name = LAYOUT_NAMES[self.option]
+        name = Layout.detected[self.option].title
         if self.root == given:
             return f"it looks like a {name} root: add data={self.option}"
         return f"{self.root} looks like a {name} root: add data={self.option} {key}={self.root}"
-
-
-def _is_dtu(folder: Path) -> bool:
-    return (folder / "Cameras" / "pair.txt").is_file() and (folder / "Rectified").is_dir()
-
-
-def _is_blendedmvs_scan(folder: Path) -> bool:
-    return (folder / "cams").is_dir() and (folder / "blended_images").is_dir()
-
-
-def _is_mvsnet_scene(folder: Path) -> bool:
-    return (folder / "pair.txt").is_file() and ((folder / "images").is_dir() or (folder / "cams").is_dir())
 
 
 def _children(folder: Path) -> list[Path]:
@@ -57,20 +45,10 @@ def _children(folder: Path) -> list[Path]:
 def recognise(folder: Path) -> list[Found]:
     """The layouts found at ``folder`` (as a data root), or in its sub-folders, or in its parent
     (a BlendedMVS scan folder given instead of the data set root). Empty when none is recognised."""
-    found: list[Found] = []
-    if _is_dtu(folder):
-        found.append(Found("dtu", folder))
-    if _is_mvsnet_scene(folder):
-        found.append(Found("mvsnet_folder", folder))
-    if _is_blendedmvs_scan(folder):
-        found.append(Found("blendedmvs", folder.parent))
-    children = _children(folder)
-    if any(_is_blendedmvs_scan(child) for child in children):
-        found.append(Found("blendedmvs", folder))
-    if not any(f.option == "mvsnet_folder" for f in found) and any(_is_mvsnet_scene(c) for c in children):
-        found.append(Found("mvsnet_folder", folder))
-    if not found:  # a folder holding DTU roots, e.g. dtu-train-128/ and dtu-test-1200/
-        found.extend(Found("dtu", child) for child in children if _is_dtu(child))
+    children, layouts = _children(folder), _layouts()
+    found = [Found(str(lay.option), root) for lay in layouts for root in lay.roots_at(folder, children)]
+    if not found:
+        found = [Found(str(lay.option), root) for lay in layouts for root in lay.roots_within(children)]
     return found
 
 
@@ -84,20 +62,18 @@ def is_empty(folder: Path) -> bool:
 def root_problem(option: str, key: str, root: Path) -> str | None:
     """What is wrong with ``key=root`` for ``data=option``, or None when its layout is there (or the
     folder holds none that is known: the loader then names the first file it misses)."""
-    if option not in EXPECTED or not root.is_dir():
+    layout = Layout.detected.get(option)
+    if layout is None or not root.is_dir():
         return None
     if is_empty(root):
-        return (
-            f"{key}={root} is an empty folder: point it at the {LAYOUT_NAMES[option]} data "
-            f"({EXPECTED[option]})"
-        )
+        return f"{key}={root} is an empty folder: point it at the {layout.title} data ({layout.expected})"
     found = recognise(root)
     if not found or any(f.option == option and f.root == root for f in found):
         return None
     others = "; ".join(dict.fromkeys(f.advice(key, root) for f in found))
     return (
-        f"{key}={root} does not look like a {LAYOUT_NAMES[option]} root (data={option} expects "
-        f"{EXPECTED[option]}): {others}"
+        f"{key}={root} does not look like a {layout.title} root (data={option} expects "
+        f"{layout.expected}): {others}"
     )
 
 

@@ -18,6 +18,24 @@ class BlendedMVSLayout(Layout):
     """BlendedMVS low-res: ``{scan}/blended_images/{v:08d}.jpg``, ``{scan}/cams/{v:08d}_cam.txt``,
     ``{scan}/cams/pair.txt``, ``{scan}/rendered_depth_maps/{v:08d}.pfm``."""
 
+    option, title, expected, rank = (
+        "blendedmvs",
+        "BlendedMVS",
+        "<scan>/cams/pair.txt and <scan>/blended_images/",
+        2,
+    )
+
+    @staticmethod
+    def _is_scan(folder: Path) -> bool:
+        return (folder / "cams").is_dir() and (folder / "blended_images").is_dir()
+
+    @classmethod
+    def roots_at(cls, folder: Path, children: Sequence[Path]) -> list[Path]:
+        roots = [folder.parent] if cls._is_scan(folder) else []  # one scan given for the data set
+        if any(cls._is_scan(child) for child in children):
+            roots.append(folder)
+        return roots
+
     def scan_dir(self, scan: str) -> Path:
         return self.root / scan
 

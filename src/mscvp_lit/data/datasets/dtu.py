@@ -99,6 +99,21 @@ def _rectified_folders(root: Path) -> list[str]:
 class _DTUCamerasLayout(Layout):
     """What both DTU layouts share: one ``Cameras/`` folder for every scan and ``rect_*`` image names."""
 
+    option, title, expected, rank = "dtu", "DTU", "Cameras/pair.txt and Rectified/<scan>/", 0
+
+    @staticmethod
+    def _is_root(folder: Path) -> bool:
+        return (folder / "Cameras" / "pair.txt").is_file() and (folder / "Rectified").is_dir()
+
+    @classmethod
+    def roots_at(cls, folder: Path, children: Sequence[Path]) -> list[Path]:
+        return [folder] if cls._is_root(folder) else []
+
+    @classmethod
+    def roots_within(cls, children: Sequence[Path]) -> list[Path]:
+        # e.g. dtu-train-128/ and dtu-test-1200/ side by side
+        return [child for child in children if cls._is_root(child)]
+
     def pair_file(self, scan: str) -> Path:
         return self.root / "Cameras" / "pair.txt"
 

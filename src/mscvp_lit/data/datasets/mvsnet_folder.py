@@ -19,6 +19,19 @@ class MVSNetFolderLayout(Layout):
     and optional ``depths/{v:08d}.pfm``. ``root`` is one scene (it holds ``pair.txt``; scan name = folder
     name) or a folder of scenes (each sub-folder holding ``pair.txt`` is a scan)."""
 
+    option, title, rank = "mvsnet_folder", "MVSNet scene folder", 1
+    expected = "pair.txt, cams/ and images/ (or sub-folders holding them)"
+
+    @staticmethod
+    def _is_scene(folder: Path) -> bool:
+        return (folder / "pair.txt").is_file() and (
+            (folder / "images").is_dir() or (folder / "cams").is_dir()
+        )
+
+    @classmethod
+    def roots_at(cls, folder: Path, children: Sequence[Path]) -> list[Path]:
+        return [folder] if cls._is_scene(folder) or any(cls._is_scene(c) for c in children) else []
+
     def __init__(self, root: str | Path) -> None:
         super().__init__(root)
         self._single = (self.root / "pair.txt").is_file()
