@@ -458,6 +458,19 @@ def test_sfm_flags_reach_the_options(
     assert (opts.sift_peak_threshold, opts.refine_principal_point) == (peak, refine)
 
 
+@pytest.mark.parametrize("value", ["0", "-0.002", "nan"])
+def test_a_non_positive_sift_threshold_is_one_line(
+    tmp_path: Path, value: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--images", str(photos(tmp_path / "images", count=5)), "--out", str(tmp_path / "s")]
+    assert main([*args, "--sift-peak-threshold", value]) == 2
+    assert (
+        f"--sift-peak-threshold must be > 0 (COLMAP's is 0.0067), got {float(value)}"
+        in capsys.readouterr().err
+    )
+    assert not (tmp_path / "s").exists()
+
+
 @pytest.mark.slow
 def test_default_sfm_recovers_the_dtu_calibration(shared_dir: Path, tmp_path: Path) -> None:
     """The 10 DTU sample views (calibrated principal point 823, 619 at 1600x1200, not the centre): the default

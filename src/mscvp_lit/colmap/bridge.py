@@ -122,8 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--refine-principal-point",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="bundle adjustment refines the principal point of each shared camera (off: kept at the "
-        "image centre, COLMAP's default)",
+        help="bundle adjustment refines the principal point of each camera that 10 or more photos share "
+        "(off: kept at the image centre, COLMAP's default)",
     )
     parser.add_argument("--max-image-size", type=int, default=-1, help="longest side of the written images")
     parser.add_argument(
@@ -204,6 +204,10 @@ def build_scene(args: argparse.Namespace, progress: Progress) -> dict[str, Any]:
     intrinsics = parse_intrinsics(args.intrinsics)
     if args.num_sources < 1 or args.min_views < 2:
         raise SceneError("--num-sources must be >= 1 and --min-views >= 2")
+    if not args.sift_peak_threshold > 0:
+        raise SceneError(
+            f"--sift-peak-threshold must be > 0 (COLMAP's is 0.0067), got {args.sift_peak_threshold}"
+        )
     pycolmap = load_pycolmap()
     if len(names) < args.min_views:
         raise SceneError(f"{images}: {len(names)} photos are too few. {too_few_advice(args.min_views)}")
