@@ -224,7 +224,6 @@ def run_sfm(
     mapping.ba_refine_principal_point = refines_principal_point(opts, [len(g.names) for g in groups])
     if opts.intrinsics is not None:
         mapping.ba_refine_focal_length = False
-        mapping.ba_refine_principal_point = False
         mapping.ba_refine_extra_params = False
     steps = [0]
 
